@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """Benchmark of the stability predictor's per-frame inference, on the code path the node uses.
 
-Runs ``gaitstab_ros.stability.inference`` (WindowedPredictor / StreamingPredictor, one torch thread)
-over real feature sequences (the sample walk through the leg tracker and CoM cores), reports latency
-median / p99 per frame, and how far streaming outputs are from the windowed model's.
+Runs ``gaitstab_ros.stability.inference`` (WindowedPredictor: the node's default, the ring of windows in
+numpy; TorchWindowedPredictor: the direct torch reference; StreamingPredictor; one thread each) over real
+feature sequences (the sample walk through the leg tracker and CoM cores), reports latency median / p99 per
+frame, and how far each path's outputs are from the torch reference.
 
     taskset -c 0 .venv/bin/python scripts/bench_stability.py [--model models/stability_fc_lstm.json]
 """
@@ -34,7 +35,7 @@ def main() -> int:
     from gaitstab_ros.paths import config_dir, models_dir
     from gaitstab_ros.stability.artifact import load_bundle
     from gaitstab_ros.stability.dataset import build_session
-    from gaitstab_ros.stability.inference import StreamingPredictor, WindowedPredictor
+    from gaitstab_ros.stability.inference import StreamingPredictor, TorchWindowedPredictor, WindowedPredictor
     from gaitstab_ros.stability.session_data import valid_runs
 
     bundle = load_bundle(args.model or models_dir() / "stability_fc_lstm.json")
@@ -47,7 +48,8 @@ def main() -> int:
     out = {"cpu_affinity": sorted(os.sched_getaffinity(0)), "load_avg": os.getloadavg(), "window": bundle.window,
            "model": bundle.config.to_dict()}
     probs = {}
-    for name, cls in (("windowed", WindowedPredictor), ("streaming", StreamingPredictor)):
+    for name, cls in (("windowed", WindowedPredictor), ("windowed_torch", TorchWindowedPredictor),
+                      ("streaming", StreamingPredictor)):
         pred = cls(bundle, threads=1)
         lat, p = [], []
         for a, b in runs:  # each valid run starts from an empty window, as in the node
@@ -61,12 +63,14 @@ def main() -> int:
         out[name] = {"frames": int(len(p)), "median_ms": float(np.median(lat)), "p99_ms": float(np.percentile(lat, 99)),
                      "max_ms": float(lat.max())}
         print(f"{name:>9}: {len(p)} frames, median {np.median(lat):.3f} ms, p99 {np.percentile(lat, 99):.3f} ms")
-    d = np.abs(probs["windowed"] - probs["streaming"])
-    agree = np.mean((probs["windowed"] >= 0.5) == (probs["streaming"] >= 0.5))
-    out["streaming_vs_windowed"] = {"max_abs_diff": float(d.max()), "p99_abs_diff": float(np.percentile(d, 99)),
-                                    "mean_abs_diff": float(d.mean()), "decision_agreement": float(agree)}
-    print(f"streaming vs windowed: |dp| mean {d.mean():.4f}, p99 {np.percentile(d, 99):.4f}, max {d.max():.4f}; "
-          f"decisions agree on {agree * 100:.2f} % of {len(d)} frames")
+    ref = probs["windowed_torch"]
+    for name in ("windowed", "streaming"):
+        d = np.abs(probs[name] - ref)
+        agree = np.mean((probs[name] >= 0.5) == (ref >= 0.5))
+        out[f"{name}_vs_windowed_torch"] = {"max_abs_diff": float(d.max()), "p99_abs_diff": float(np.percentile(d, 99)),
+                                            "mean_abs_diff": float(d.mean()), "decision_agreement": float(agree)}
+        print(f"{name} vs windowed_torch: |dp| mean {d.mean():.2e}, p99 {np.percentile(d, 99):.2e}, max {d.max():.2e}; "
+              f"decisions agree on {agree * 100:.2f} % of {len(d)} frames")
     print(f"(cpu affinity {out['cpu_affinity']}, load average {out['load_avg'][0]:.2f})")
     if args.json:
         args.json.write_text(json.dumps(out, indent=1) + "\n")

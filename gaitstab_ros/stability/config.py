@@ -11,10 +11,12 @@ DEFAULT_MODEL = "stability_fc_lstm.json"
 PARAMS: list[ParamSpec] = [
     ParamSpec("model_file", DEFAULT_MODEL, "model card (JSON) of the shipped bundle; a relative path is taken "
               "from the project's models/ folder"),
-    ParamSpec("inference", "windowed", "windowed: run the network over the last T frames each frame (exactly "
-              "the trained model); streaming: carry the LSTM state (faster, differs, see docs/performance.md)",
-              choices=("windowed", "streaming")),
-    ParamSpec("threads", 1, "torch intra-op threads for inference", minimum=1, maximum=16),
+    ParamSpec("inference", "windowed", "windowed: the network on the last T frames at each frame (exactly the "
+              "trained model; all open windows advanced together in numpy); windowed_torch: the same, re-running "
+              "torch's LSTM over the window each frame (reference, slower); streaming: carry the LSTM state "
+              "(differs from the trained model, see docs/performance.md)",
+              choices=("windowed", "windowed_torch", "streaming")),
+    ParamSpec("threads", 1, "BLAS / torch intra-op threads for inference", minimum=1, maximum=16),
     ParamSpec("on_threshold", 0.5, "P(Fall Risk) at or above which the alarm turns on", minimum=0.0, maximum=1.0),
     ParamSpec("off_threshold", 0.4, "P(Fall Risk) below which frames count towards turning the alarm off",
               minimum=0.0, maximum=1.0),

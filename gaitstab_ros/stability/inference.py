@@ -1,10 +1,13 @@
 """Per-frame inference for the node: the windowed model, and a streaming variant that carries LSTM state.
 
-``WindowedPredictor`` reproduces the trained model exactly: at every frame it runs the network on the last
-``window`` standardised feature rows (its FC encoder outputs are cached per frame, so each frame costs one
-LSTM pass over the window). ``StreamingPredictor`` runs one LSTM step per frame and carries the state
-across frames; it sees more than ``window`` frames of history, so it differs from the windowed model — the
-node uses it only if ``scripts/bench_stability.py`` shows the difference to be within the stated tolerance.
+``WindowedPredictor`` (the node's default) reproduces the trained model exactly: the output at every frame
+is the network on the last ``window`` standardised feature rows, the LSTM started from zero at the window's
+first row. It runs all open windows side by side (``ring_lstm.RingWindows``), one batched step per frame.
+``TorchWindowedPredictor`` computes the same thing the direct way (the LSTM re-run over the window every
+frame, FC encoder outputs cached); it is the reference the tests and the benchmark compare against.
+``StreamingPredictor`` runs one LSTM step per frame and carries the state across frames; it sees more than
+``window`` frames of history, so it differs from the windowed model (``scripts/bench_stability.py`` measures
+by how much).
 """
 
 from __future__ import annotations
@@ -13,11 +16,40 @@ from collections import deque
 
 import numpy as np
 import torch
+from threadpoolctl import threadpool_limits
 
 from gaitstab_ros.stability.artifact import ModelBundle
+from gaitstab_ros.stability.ring_lstm import RingWindowNet, RingWindows
+
+
+def _p_fall_risk(logits: np.ndarray) -> float:
+    """Softmax class 1 of two logits."""
+    return float(1.0 / (1.0 + np.exp(float(logits[0]) - float(logits[1]))))
 
 
 class WindowedPredictor:
+    """The windowed model, exactly, in numpy. ``threads`` caps the BLAS threads of this process (the node runs
+    on a shared onboard PC: one core by default)."""
+
+    def __init__(self, bundle: ModelBundle, threads: int = 1):
+        self._blas_limit = threadpool_limits(limits=threads, user_api="blas")  # held for the process
+        self.bundle = bundle
+        self.window = bundle.window
+        self._ring = RingWindows(RingWindowNet.from_model(bundle.model), bundle.window)
+
+    def reset(self) -> None:
+        self._ring.reset()
+
+    @property
+    def frames(self) -> int:
+        return self._ring.frames
+
+    def step(self, raw_features: np.ndarray) -> float:
+        """Add one raw feature row (unstandardised) and return P(Fall Risk) for it."""
+        return _p_fall_risk(self._ring.step(self.bundle.standardizer.transform(raw_features)))
+
+
+class TorchWindowedPredictor:
     def __init__(self, bundle: ModelBundle, threads: int = 1):
         torch.set_num_threads(threads)
         self.bundle = bundle
@@ -71,6 +103,8 @@ class StreamingPredictor:
 def make_predictor(bundle: ModelBundle, mode: str, threads: int = 1):
     if mode == "windowed":
         return WindowedPredictor(bundle, threads)
+    if mode == "windowed_torch":
+        return TorchWindowedPredictor(bundle, threads)
     if mode == "streaming":
         return StreamingPredictor(bundle, threads)
     raise ValueError(f"unknown inference mode {mode!r}")

@@ -8,7 +8,7 @@ import torch
 
 from gaitstab_ros.stability.artifact import ModelFileError, load_bundle, save_bundle
 from gaitstab_ros.stability.features import N_FEATURES, Standardizer, make_clips
-from gaitstab_ros.stability.inference import StreamingPredictor, WindowedPredictor
+from gaitstab_ros.stability.inference import StreamingPredictor, TorchWindowedPredictor, WindowedPredictor
 from gaitstab_ros.stability.model import ModelConfig, build_model
 from gaitstab_ros.stability.train import TrainConfig, predict_clips, predict_sequence, train_model
 
@@ -76,15 +76,52 @@ def _bundle(tmp_path, cfg=ModelConfig(hidden=8), window=20):
     return tmp_path / "m.json"
 
 
-def test_windowed_predictor_equals_the_model_on_windows(tmp_path):
+def _randomise_batch_norms(model):
+    """Trained-looking batch-norm statistics and affine maps, so that folding them is really tested."""
+    g = torch.Generator().manual_seed(1)
+    for m in model.modules():
+        if isinstance(m, torch.nn.BatchNorm1d):
+            c = m.num_features
+            m.running_mean.copy_(torch.randn(c, generator=g))
+            m.running_var.copy_(torch.rand(c, generator=g) * 2 + 0.1)
+            m.weight.data.copy_(torch.rand(c, generator=g) + 0.5)
+            m.bias.data.copy_(torch.randn(c, generator=g) * 0.3)
+    model.head.weight.data *= 3  # outputs spread over (0, 1), not all near 0.5
+
+
+RING_ARCHS = [ModelConfig(arch="fc_lstm", hidden=8, layers=2), ModelConfig(arch="fc_lstm", hidden=8, layers=1),
+              ModelConfig(arch="fc_lstm", hidden=8, layers=3), ModelConfig(arch="lstm", hidden=8, layers=2)]
+
+
+@pytest.mark.parametrize("cfg", RING_ARCHS, ids=lambda c: f"{c.arch}-{c.layers}")
+@pytest.mark.parametrize("predictor", [WindowedPredictor, TorchWindowedPredictor], ids=["ring", "torch"])
+def test_windowed_predictors_equal_the_model_on_windows(tmp_path, cfg, predictor):
+    torch.manual_seed(0)
+    model = build_model(cfg).eval()
+    _randomise_batch_norms(model)
+    std = Standardizer(np.linspace(-1, 1, N_FEATURES), np.linspace(0.5, 2, N_FEATURES))
+    save_bundle(tmp_path, "m", model, cfg, std, 20, {})
+    bundle = load_bundle(tmp_path / "m.json")
+    rng = np.random.default_rng(0)
+    seq = rng.normal(size=(75, N_FEATURES)) * 2
+    wp = predictor(bundle)
+    online = np.array([wp.step(r) for r in seq[:50]])
+    assert wp.frames == 20
+    wp.reset()  # a reset starts a new window: the same as a fresh predictor on the rest
+    assert wp.frames == 0
+    rest = np.array([wp.step(r) for r in seq[50:]])
+    offline = predict_sequence(bundle.model, bundle.standardizer.transform(seq[:50]), bundle.window)
+    offline_rest = predict_sequence(bundle.model, bundle.standardizer.transform(seq[50:]), bundle.window)
+    assert np.ptp(offline) > 1e-3  # the outputs vary 1000x more than the tolerance: the comparison means something
+    np.testing.assert_allclose(online, offline, atol=1e-6)
+    np.testing.assert_allclose(rest, offline_rest, atol=1e-6)
+
+
+def test_streaming_predictor_equals_the_model_until_the_window_is_full(tmp_path):
     bundle = load_bundle(_bundle(tmp_path))
     rng = np.random.default_rng(0)
     seq = rng.normal(size=(60, N_FEATURES))
-    wp = WindowedPredictor(bundle)
-    online = np.array([wp.step(r) for r in seq])
     offline = predict_sequence(bundle.model, bundle.standardizer.transform(seq), bundle.window)
-    np.testing.assert_allclose(online, offline, atol=1e-5)
-    assert wp.frames == 20
     sp = StreamingPredictor(bundle)
     stream = np.array([sp.step(r) for r in seq])
     np.testing.assert_allclose(stream[:20], offline[:20], atol=1e-5)  # identical until the window is full
