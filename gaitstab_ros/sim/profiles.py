@@ -177,7 +177,10 @@ PROFILES: dict[str, GaitProfile] = {
         _p(name="forward_lean",
            description="stooped posture leaning on the handles, CoM ahead of the feet",
            speed=0.55, cadence=100.0, step_width=0.12, double_support=0.33, lean=0.11,
-           distance=0.45, ap_force=0.10, cv_step_length=0.06),
+           distance=0.45, ap_force=0.10, cv_step_length=0.06,
+           # a stooped walker's low, shuffling feet catch (the forward falls of kyphotic gait); the lean
+           # alone, carried by the handles, does not take the CoM out of the base of support
+           foot_clearance=0.06, stumble_rate=4.0, stumble_push=3.0),
         _p(name="freezing",
            description="hesitation and freezing of gait: the feet stop while the upper body and rollator go on",
            speed=0.50, cadence=104.0, step_width=0.12, double_support=0.34, foot_clearance=0.06,

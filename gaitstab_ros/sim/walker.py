@@ -378,7 +378,9 @@ class _Walker:
         heel = _COP_HEEL * self.fl * math.cos(h_new) + self.lean - sx
         heel_y = _COP_HEEL * self.fl * math.sin(h_new) - sy
         L_want = v_user * self.T_nom
-        b_x = b0 + b1 * L_want  # aim of steady gait at the intended step length
+        # aim of steady gait at the intended step length; the lean shifts every CoP (see _cop), and with
+        # it the whole orbit, so the aim moves with it
+        b_x = b0 + b1 * L_want + self.lean
         rule_L = _place_foot(xi_x, tx, b_x, heel, D, w) - stance_pl.x
         b_lat = s * b_y
         rule_W = s * (_place_foot(xi_y, ty, b_lat, heel_y, D, w) - stance_pl.y)

@@ -79,3 +79,19 @@ def test_default_dataset_label_and_phase_shares():
     # double support 15-25 % each way of it, single support 25-40 % per side
     assert np.all((share[[0, 2]] > 0.12) & (share[[0, 2]] < 0.25))
     assert np.all((share[[1, 3]] > 0.25) & (share[[1, 3]] < 0.40))
+
+
+@pytest.mark.parametrize("name", [n for n, p in PROFILES.items() if p.lean > 0])
+def test_a_forward_lean_moves_the_body_not_the_steps(name):
+    """The handles carry the lean: it shifts every CoP and the whole orbit forward of the feet, so steps stay
+    as regular as without it (a foot-placement aim that left the lean out made a stooped walker alternate
+    0.9 m lunges with backward steps)."""
+    import dataclasses
+
+    subj = make_subject("p", name)
+    upright = dataclasses.replace(subj, profile=dataclasses.replace(subj.profile, lean=0.0))
+    _, L, _ = _steps(simulate_walk(subj, 30.0, np.random.default_rng(3)))
+    _, L0, _ = _steps(simulate_walk(upright, 30.0, np.random.default_rng(3)))
+    assert np.mean(L) == pytest.approx(np.mean(L0), abs=0.02)
+    assert np.std(L) == pytest.approx(np.std(L0), abs=0.02)
+    assert np.all(L > 0.0)  # no backward steps
