@@ -41,6 +41,9 @@ PLAIN_LSTM = "LSTM l=1 N=256"
 class ExperimentConfig:
     window: int = 100
     stride: int = 25
+    # valid runs shorter than the window but at least this long give one padded clip: the node decides
+    # from MonitorConfig.warmup_frames (40) frames on, and stumbles cut the valid runs short (CoM STALE)
+    min_clip_length: int = 40
     val_fraction: float = 0.2
     # The paper's optimiser and schedule; mini-batches of 64 clips instead of 256, so that the CPU budget
     # (30 min for every table on 2 cores) buys ~4x more gradient steps (docs/results.md says so).
@@ -101,12 +104,13 @@ def make_folds(sessions: list[SessionData], cfg: ExperimentConfig) -> list[Fold]
     return folds
 
 
-def _clips(sessions: list[SessionData], std: Standardizer, window: int, stride: int):
+def _clips(sessions: list[SessionData], std: Standardizer, window: int, stride: int, min_length: int | None = None):
+    """Clips of the valid runs; runs from ``min_length`` to ``window`` frames give one padded clip each."""
     xs, ys = [], []
     for s in sessions:
         x = std.transform(s.features)
-        for a, b in valid_runs(s.valid, window):
-            cx, cy = make_clips(x[a:b], s.labels[a:b], window, stride)
+        for a, b in valid_runs(s.valid, min(window, min_length or window)):
+            cx, cy = make_clips(x[a:b], s.labels[a:b], window, stride, min_length)
             xs.append(cx)
             ys.append(cy)
     if not xs:
@@ -172,8 +176,8 @@ def _score(sessions: list[SessionData], probs=None, preds=None, monitor: Monitor
 def run_nn_fold(fold: Fold, model_cfg: ModelConfig, cfg: ExperimentConfig, window: int | None = None,
                 progress: bool = True) -> tuple[dict, object]:
     window = cfg.window if window is None else window
-    xt, yt = _clips(fold.train_aug, fold.standardizer, window, cfg.stride)
-    xv, yv = _clips(fold.val, fold.standardizer, window, max(window // 2, 1))
+    xt, yt = _clips(fold.train_aug, fold.standardizer, window, cfg.stride, cfg.min_clip_length)
+    xv, yv = _clips(fold.val, fold.standardizer, window, max(window // 2, 1), cfg.min_clip_length)
     res = train_model(model_cfg, xt, yt, xv, yv, cfg.train, progress=progress,
                       desc=f"{model_cfg.arch} N={model_cfg.hidden} l={model_cfg.layers} T={window} test={fold.test_subject}")
     probs = _predict_sessions(res.model, fold.standardizer, fold.test, window)

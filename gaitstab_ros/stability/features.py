@@ -51,14 +51,27 @@ def feature_vector(com_xy, left_xy, right_xy, phase: int) -> np.ndarray:
     return np.array([com_xy[0], com_xy[1], left_xy[0], left_xy[1], right_xy[0], right_xy[1], float(phase)])
 
 
-def make_clips(x: np.ndarray, y: np.ndarray, window: int, stride: int) -> tuple[np.ndarray, np.ndarray]:
+IGNORE_LABEL = -100  # label of padded steps: the loss skips them (torch's CrossEntropyLoss ignore_index)
+
+
+def make_clips(x: np.ndarray, y: np.ndarray, window: int, stride: int,
+               min_length: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Cut one continuous sequence (n, F) / (n,) into clips (k, window, F) / (k, window).
 
-    Clips start every ``stride`` frames; a sequence shorter than ``window`` gives no clip.
+    Clips start every ``stride`` frames. A sequence shorter than ``window`` but at least ``min_length``
+    frames long gives one clip padded at its end (features 0, labels ``IGNORE_LABEL``): the networks are
+    causal, so the padding changes none of the real steps' outputs, and the node meets such windows too
+    (it decides from ``warmup_frames`` on, before the window is full). Without ``min_length`` (or shorter
+    than it) a short sequence gives no clip.
     """
     n = len(x)
     if n < window:
-        return np.zeros((0, window, x.shape[1]), np.float32), np.zeros((0, window), np.int64)
+        if min_length is None or n < min_length or n == 0:
+            return np.zeros((0, window, x.shape[1]), np.float32), np.zeros((0, window), np.int64)
+        cx = np.zeros((1, window, x.shape[1]), np.float32)
+        cy = np.full((1, window), IGNORE_LABEL, np.int64)
+        cx[0, :n], cy[0, :n] = x, y
+        return cx, cy
     starts = np.arange(0, n - window + 1, stride)
     idx = starts[:, None] + np.arange(window)[None, :]
     return x[idx].astype(np.float32), y[idx].astype(np.int64)

@@ -19,6 +19,7 @@ import torch
 
 from gaitstab_ros.stability.artifact import save_bundle
 from gaitstab_ros.stability.experiments import ARCHITECTURES, CHOSEN, ExperimentConfig, _clips, split_for_training
+from gaitstab_ros.stability.features import IGNORE_LABEL
 from gaitstab_ros.stability.session_data import SessionData
 from gaitstab_ros.stability.train import train_model
 
@@ -29,8 +30,8 @@ def train_shipped(sessions: list[SessionData], out: Path, cfg: ExperimentConfig,
                   data_info: dict | None = None) -> dict:
     fold = split_for_training(sessions, cfg, np.random.default_rng(cfg.seed))
     model_cfg = ARCHITECTURES[CHOSEN]
-    xt, yt = _clips(fold.train_aug, fold.standardizer, cfg.window, cfg.stride)
-    xv, yv = _clips(fold.val, fold.standardizer, cfg.window, cfg.window // 2)
+    xt, yt = _clips(fold.train_aug, fold.standardizer, cfg.window, cfg.stride, cfg.min_clip_length)
+    xv, yv = _clips(fold.val, fold.standardizer, cfg.window, cfg.window // 2, cfg.min_clip_length)
     t0 = time.monotonic()
     res = train_model(model_cfg, xt, yt, xv, yv, cfg.train, progress=progress, desc="train shipped model")
     meta = {
@@ -42,7 +43,7 @@ def train_shipped(sessions: list[SessionData], out: Path, cfg: ExperimentConfig,
                      "train_clips": int(len(xt)), "val_clips": int(len(xv)), "best_epoch": res.best_epoch,
                      "history": res.history, "wall_s": round(time.monotonic() - t0, 1)},
         "subjects": sorted({s.subject for s in sessions}),
-        "train_label_share_fall_risk": float(np.mean(yt)) if len(yt) else None,
+        "train_label_share_fall_risk": float(np.mean(yt[yt != IGNORE_LABEL])) if len(yt) else None,
         "software": {"torch": torch.__version__, "python": platform.python_version()},
     }
     weights, card = save_bundle(out, MODEL_NAME, res.model, model_cfg, fold.standardizer, cfg.window, meta)

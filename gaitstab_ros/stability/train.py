@@ -16,6 +16,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from gaitstab_ros.stability.features import IGNORE_LABEL
 from gaitstab_ros.stability.model import ModelConfig, build_model
 
 
@@ -43,19 +44,19 @@ class TrainResult:
 def _loss_over(model: nn.Module, x: torch.Tensor, y: torch.Tensor, batch: int) -> float:
     model.eval()
     total, n = 0.0, 0
-    ce = nn.CrossEntropyLoss(reduction="sum")
+    ce = nn.CrossEntropyLoss(reduction="sum", ignore_index=IGNORE_LABEL)
     with torch.inference_mode():
         for i in range(0, len(x), batch):
             logits, _ = model(x[i:i + batch])
             total += float(ce(logits.reshape(-1, 2), y[i:i + batch].reshape(-1)))
-            n += y[i:i + batch].numel()
+            n += int((y[i:i + batch] != IGNORE_LABEL).sum())
     return total / max(n, 1)
 
 
 def train_model(model_cfg: ModelConfig, x_train: np.ndarray, y_train: np.ndarray,
                 x_val: np.ndarray | None = None, y_val: np.ndarray | None = None,
                 cfg: TrainConfig = TrainConfig(), progress: bool = True, desc: str = "train") -> TrainResult:
-    """Train on standardised clips ``x`` (k, T, F) with labels ``y`` (k, T) ∈ {0, 1}."""
+    """Train on standardised clips ``x`` (k, T, F) with labels ``y`` (k, T) ∈ {0, 1} (``IGNORE_LABEL``: padding)."""
     if len(x_train) == 0:
         raise ValueError("no training clips")
     torch.set_num_threads(cfg.threads)
@@ -64,7 +65,7 @@ def train_model(model_cfg: ModelConfig, x_train: np.ndarray, y_train: np.ndarray
     model = build_model(model_cfg)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, betas=(cfg.beta1, 0.999), weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.StepLR(opt, step_size=max(cfg.epochs // 2, 1), gamma=0.1)
-    ce = nn.CrossEntropyLoss()
+    ce = nn.CrossEntropyLoss(ignore_index=IGNORE_LABEL)  # padded steps of short clips do not count
     xt, yt = torch.from_numpy(np.ascontiguousarray(x_train, np.float32)), torch.from_numpy(
         np.ascontiguousarray(y_train, np.int64))
     have_val = x_val is not None and len(x_val) > 0

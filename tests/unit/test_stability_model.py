@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from gaitstab_ros.stability.artifact import ModelFileError, load_bundle, save_bundle
-from gaitstab_ros.stability.features import N_FEATURES, Standardizer, make_clips
+from gaitstab_ros.stability.features import IGNORE_LABEL, N_FEATURES, Standardizer, make_clips
 from gaitstab_ros.stability.inference import StreamingPredictor, TorchWindowedPredictor, WindowedPredictor
 from gaitstab_ros.stability.model import ModelConfig, build_model
 from gaitstab_ros.stability.train import TrainConfig, predict_clips, predict_sequence, train_model
@@ -47,6 +47,35 @@ def _separable(n_seq=40, length=120, seed=0):
         xs.append(x)
         ys.append((x[:, 0] > 0).astype(int))
     return xs, ys
+
+
+def test_short_runs_give_one_padded_clip_from_min_length():
+    x = np.arange(30 * N_FEATURES, dtype=float).reshape(30, N_FEATURES)
+    y = np.arange(30) % 2
+    assert make_clips(x, y, 40, 10)[0].shape == (0, 40, N_FEATURES)  # no min_length: dropped
+    assert make_clips(x, y, 40, 10, min_length=31)[0].shape == (0, 40, N_FEATURES)
+    cx, cy = make_clips(x, y, 40, 10, min_length=20)
+    assert cx.shape == (1, 40, N_FEATURES) and cy.shape == (1, 40)
+    np.testing.assert_array_equal(cx[0, :30], x)
+    np.testing.assert_array_equal(cy[0, :30], y)
+    assert np.all(cx[0, 30:] == 0) and np.all(cy[0, 30:] == IGNORE_LABEL)
+    cx, cy = make_clips(np.zeros((95, N_FEATURES)), np.zeros(95), 40, 25, min_length=20)
+    assert cx.shape[0] == 3 and not np.any(cy == IGNORE_LABEL)  # long runs: full clips only
+
+
+def test_padded_steps_carry_no_label():
+    """Padded steps are left out of the loss (finite on clips that are mostly padding); giving them a label
+    instead changes the training. (Their zero features still enter the batch-norm statistics in training.)"""
+    xs, ys = _separable(n_seq=12, length=30)
+    clips = [make_clips(a, b, 40, 10, min_length=20) for a, b in zip(xs, ys)]
+    x = np.concatenate([c[0] for c in clips])
+    y = np.concatenate([c[1] for c in clips])
+    cfg = TrainConfig(epochs=2, batch_size=4, seed=0)
+    a = train_model(ModelConfig(hidden=8), x, y, x, y, cfg, progress=False)
+    assert all(np.isfinite(h["train_loss"]) and np.isfinite(h["val_loss"]) for h in a.history)
+    y_labelled = np.where(y == IGNORE_LABEL, 1, y)
+    c = train_model(ModelConfig(hidden=8), x, y_labelled, x, y_labelled, cfg, progress=False)
+    assert any(not torch.equal(v, c.model.state_dict()[k]) for k, v in a.model.state_dict().items())
 
 
 def test_training_learns_a_separable_problem():
