@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmarks of the CoM estimator, on one core (pin it: ``taskset -c 0``):
+"""Benchmarks of the CoM estimator, on one core (pin it: ``taskset -c 1``):
 
 1. UKF predict + update (target <= 0.2 ms), both motion models;
 2. the com_estimator node's work per camera frame without the detector (target <= 1 ms): the node's own
@@ -11,7 +11,7 @@
 
 Usage::
 
-    taskset -c 0 .venv/bin/python scripts/bench_com.py [--json FILE] [--frames N] [--detector-frames N]
+    taskset -c 1 .venv/bin/python scripts/bench_com.py [--json FILE] [--frames N] [--detector-frames N]
 
 The machine's load average is printed with the numbers (the machine may be shared).
 """
@@ -84,14 +84,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--detector-frames", type=int, default=60)
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
-    from gaitstab_ros.com.cli_bench import collect
+    from gaitstab_ros.com.cli_bench import collect, row
 
     out = collect(args)
     out["node"] = {}
     for size in ((80, 60), (640, 480)):
         r = out["node"][f"{size[0]}x{size[1]}"] = node_frame(size, args.frames)
-        print(f"{'node per frame incl. msg conversion, ' + f'{size[0]}x{size[1]}':<44}{r['median_ms']:>10.3f}"
-              f"{r['p90_ms']:>9.3f}{r['p99_ms']:>9.3f}{r['max_ms']:>9.3f}")
+        print(row(f"node per frame incl. msg conversion, {size[0]}x{size[1]}", r))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(out, indent=2) + "\n")

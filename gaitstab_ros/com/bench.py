@@ -2,7 +2,7 @@
 pipeline work, and the pose detector per 640 x 480 frame.
 
 Each function returns a dict of statistics in milliseconds over ``n`` timed repetitions after a warm-up.
-Run pinned to one core (``taskset -c 0``, or ``--cpu 0`` of ``gaitstab bench com``); the machine's load
+Run pinned to one core (``taskset -c 1``, or ``--cpu 1`` of ``gaitstab bench com``); the machine's load
 average goes with the numbers (:func:`machine_note`).
 """
 
@@ -35,21 +35,30 @@ def machine_note() -> str:
             f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
 
 
-def _stats(samples_s: list[float]) -> dict[str, float]:
+def _stats(samples_s: list[float], cpu_s: list[float] | None = None) -> dict[str, float]:
+    """Wall-time statistics [ms] of ``samples_s`` [s], and with ``cpu_s`` [s] the median and p99 of the
+    process's CPU time, all its threads (what the code costs, without the time slices other processes took
+    meanwhile)."""
     a = np.asarray(samples_s) / MS
-    return {"n": int(a.size), "median_ms": float(np.median(a)), "p90_ms": float(np.percentile(a, 90)),
-            "p99_ms": float(np.percentile(a, 99)), "max_ms": float(a.max()), "mean_ms": float(a.mean())}
+    out = {"n": int(a.size), "median_ms": float(np.median(a)), "p90_ms": float(np.percentile(a, 90)),
+           "p99_ms": float(np.percentile(a, 99)), "max_ms": float(a.max()), "mean_ms": float(a.mean())}
+    if cpu_s is not None:
+        c = np.asarray(cpu_s) / MS
+        out.update(cpu_median_ms=float(np.median(c)), cpu_p99_ms=float(np.percentile(c, 99)))
+    return out
 
 
 def _time(fn: Callable[[int], Any], n: int, warmup: int) -> dict[str, float]:
+    """``fn(k)`` for ``warmup`` untimed then ``n`` timed repetitions: wall and process CPU time per call."""
     for k in range(warmup):
         fn(k)
-    out = []
+    wall, cpu = [], []
     for k in range(n):
-        t = time.perf_counter()
+        c, t = time.process_time(), time.perf_counter()
         fn(warmup + k)
-        out.append(time.perf_counter() - t)
-    return _stats(out)
+        wall.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    return _stats(wall, cpu)
 
 
 def ukf_step(model: str = "paper", n: int = 3000, warmup: int = 200, seed: int = 0) -> dict[str, float]:

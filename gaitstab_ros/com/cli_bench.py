@@ -1,7 +1,7 @@
 """``gaitstab bench com``: UKF predict + update, the estimator's per-frame work without the detector, and the
 pose detector per 640 x 480 frame (if MediaPipe is installed).
 
-Pin it to one core for the one-core figures (``taskset -c 0 gaitstab bench com`` or ``--cpu 0``); the
+Pin it to one core for the one-core figures (``taskset -c 1 gaitstab bench com`` or ``--cpu 1``); the
 machine's load is printed with the results. ``scripts/bench_com.py`` adds the node's message conversions.
 """
 
@@ -32,16 +32,25 @@ def pin(cpu: int | None) -> None:
         raise CliError(f"cannot pin to CPU {cpu}: {exc}") from None
 
 
+HEADER = f"{'what':<48}{'median ms':>10}{'p90 ms':>9}{'p99 ms':>9}{'max ms':>9}{'CPU med':>9}{'CPU p99':>9}"
+
+
+def row(name: str, r: dict) -> str:
+    """One line of the results table: wall-time statistics and the process's CPU time [ms]."""
+    return (f"{name:<48}{r['median_ms']:>10.3f}{r['p90_ms']:>9.3f}{r['p99_ms']:>9.3f}{r['max_ms']:>9.3f}"
+            f"{r.get('cpu_median_ms', float('nan')):>9.3f}{r.get('cpu_p99_ms', float('nan')):>9.3f}")
+
+
 def collect(args: argparse.Namespace, log=print) -> dict:
     from gaitstab_ros.com import bench
     from gaitstab_ros.com.mediapipe_backend import INSTALL_HINT, mediapipe_available
 
     out: dict = {"machine": bench.machine_note(), "ukf": {}, "pipeline": {}, "detector": {}}
     log(f"CoM estimator bench; {out['machine']}")
-    log(f"{'what':<44}{'median ms':>10}{'p90 ms':>9}{'p99 ms':>9}{'max ms':>9}")
+    log(HEADER)
 
     def line(name: str, r: dict) -> None:
-        log(f"{name:<44}{r['median_ms']:>10.3f}{r['p90_ms']:>9.3f}{r['p99_ms']:>9.3f}{r['max_ms']:>9.3f}")
+        log(row(name, r))
     for model in ("paper", "ctrv"):
         r = out["ukf"][model] = bench.ukf_step(model, args.steps)
         line(f"UKF predict+update ({model})", r)

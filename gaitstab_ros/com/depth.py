@@ -67,39 +67,47 @@ def robust_depth(depth_m: np.ndarray, u: np.ndarray, v: np.ndarray, lookup: Dept
     v = np.atleast_1d(np.asarray(v, dtype=float))
     h, w = depth_m.shape
     out = np.full(u.shape, np.nan)
-    ok = np.isfinite(u) & np.isfinite(v) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
-    if not ok.any():
-        return out
     r = lookup.half_window
-    offs = np.arange(-r, r + 1)
-    idx = np.flatnonzero(ok)
-    cols = np.floor(u[idx]).astype(int)[:, None, None] + offs[None, None, :]
-    rows = np.floor(v[idx]).astype(int)[:, None, None] + offs[None, :, None]
-    inside = (cols >= 0) & (cols < w) & (rows >= 0) & (rows < h)
-    patch = depth_m[np.clip(rows, 0, h - 1), np.clip(cols, 0, w - 1)].astype(float)
-    patch = patch.reshape(len(idx), -1)
-    good = inside.reshape(len(idx), -1) & np.isfinite(patch) & (patch >= lookup.min_depth) & (patch <= lookup.max_depth)
-    patch = np.where(good, patch, np.inf)
-    patch.sort(axis=1)
-    counts = good.sum(axis=1)
-    for k, (row, n) in enumerate(zip(patch.tolist(), counts.tolist())):
-        if n < lookup.min_valid:
+    for k, (uk, vk) in enumerate(zip(u.ravel().tolist(), v.ravel().tolist())):
+        if not (0.0 <= uk < w and 0.0 <= vk < h):  # off the image, or NaN
             continue
-        z_ref = row[(n - 1) // 4]
-        lo = bisect.bisect_left(row, z_ref - lookup.band, 0, n)
-        hi = bisect.bisect_right(row, z_ref + lookup.band, 0, n)
-        m = hi - lo  # >= 1: z_ref itself; the values are sorted, so the median is the middle one(s)
-        out[idx[k]] = 0.5 * (row[lo + (m - 1) // 2] + row[lo + m // 2])
+        col, row = int(uk), int(vk)  # floor: both are >= 0
+        # the window's pixels inside the image (a slice clips at the far edges by itself)
+        window = depth_m[max(row - r, 0):row + r + 1, max(col - r, 0):col + r + 1]
+        z = _window_depth(window.ravel().tolist(), lookup)
+        if z is not None:
+            out.flat[k] = z
     return out
+
+
+def _window_depth(readings: list[float], lookup: DepthLookup) -> float | None:
+    """The median [m] of the ``readings`` [m] within ``lookup.band`` of their near quartile, counting only
+    readings in [min_depth, max_depth] (NaN and inf are not); None with fewer than ``min_valid`` of them."""
+    lo_d, hi_d = lookup.min_depth, lookup.max_depth
+    good = sorted(z for z in readings if lo_d <= z <= hi_d)
+    n = len(good)
+    if n < lookup.min_valid or n == 0:
+        return None
+    z_ref = good[(n - 1) // 4]
+    lo = bisect.bisect_left(good, z_ref - lookup.band)
+    hi = bisect.bisect_right(good, z_ref + lookup.band)
+    m = hi - lo  # >= 1: z_ref itself; the values are sorted, so the median is the middle one(s)
+    return 0.5 * (good[lo + (m - 1) // 2] + good[lo + m // 2])
 
 
 def back_project(u: np.ndarray, v: np.ndarray, z: np.ndarray, K: CameraIntrinsics) -> np.ndarray:
     """Pinhole back-projection of corner-origin pixels ``(u, v)`` with depth ``z`` [m] (the optical-axis
     coordinate, as depth cameras report it) to (N, 3) points in the optical frame [m]."""
-    u, v, z = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (u, v, z))
+    u = np.atleast_1d(np.asarray(u, dtype=float))
+    v = np.atleast_1d(np.asarray(v, dtype=float))
+    z = np.atleast_1d(np.asarray(z, dtype=float))
     x = (u - 0.5 - K.cx) / K.fx * z
     y = (v - 0.5 - K.cy) / K.fy * z
-    return np.stack([x, y, z], axis=-1)
+    out = np.empty(x.shape + (3,))
+    out[..., 0] = x
+    out[..., 1] = y
+    out[..., 2] = z
+    return out
 
 
 def project(points: np.ndarray, K: CameraIntrinsics) -> np.ndarray:
@@ -133,7 +141,6 @@ def lift_pixels(uv: np.ndarray, confidence: np.ndarray, image_size: tuple[int, i
         raise ValueError(f"keypoint frame has no image size ({width}x{height})")
     u = uv[:, 0] * (K.width / width)
     v = uv[:, 1] * (K.height / height)
-    conf_ok = np.isfinite(confidence) & (confidence >= min_confidence) & (confidence > 0)
-    u = np.where(conf_ok, u, np.nan)
+    u[~((confidence >= min_confidence) & (confidence > 0) & np.isfinite(confidence))] = np.nan
     z = robust_depth(depth_m, u, v, lookup)
     return back_project(u, v, z, K)

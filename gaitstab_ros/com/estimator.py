@@ -109,13 +109,13 @@ class ComTracker:
         self._newest_seen = t if self._newest_seen is None else max(self._newest_seen, t)
 
     def _prune(self) -> None:
-        if not self._events:
-            return
-        cutoff = self._events[-1].t - self._max_delay_ns
-        # keep the newest event at or before the cutoff as the anchor for roll-backs
-        k = bisect.bisect_right([e.t for e in self._events], cutoff) - 1
-        if k > 0:
-            del self._events[:k]
+        """Drop history older than ``max_measurement_delay`` before the newest event, keeping the newest
+        event at or before that cutoff as the anchor for roll-backs."""
+        events = self._events
+        if len(events) > 1:
+            cutoff = events[-1].t - self._max_delay_ns
+            if events[1].t <= cutoff:  # else nothing to drop (most calls): skip the search
+                del events[:bisect.bisect_right([e.t for e in events], cutoff) - 1]
         if len(self._accepted) > 64:
             del self._accepted[:-64]
 
@@ -140,7 +140,7 @@ class ComTracker:
         """Fuse (or reject) one CoM detection; returns an :class:`Outcome` value."""
         t = int(m.stamp_ns)
         z = np.asarray(m.xy, dtype=float)
-        if not np.all(np.isfinite(z)):
+        if not np.isfinite(z).all():
             self.counters.rejected_bad_input += 1
             return Outcome.FAILED
         if self._events and t < self._events[-1].t - self._jump_ns:  # time went backwards (bag restarted)

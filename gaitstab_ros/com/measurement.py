@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from itertools import compress
 
 import numpy as np
 
@@ -48,8 +49,21 @@ class MeasurementConfig:
     lookup: DepthLookup = field(default_factory=DepthLookup)
 
 
+@dataclass(frozen=True)
+class _TorsoLayout:
+    """Where the torso keypoints are in a frame with a given list of keypoint names: their ``rows`` (M,),
+    ``names`` and body-model ``offsets`` (M, 2) [m] from keypoint to CoM in base_link."""
+
+    rows: np.ndarray
+    names: tuple[str, ...]
+    offsets: np.ndarray
+
+
 class ComMeasurer:
-    """Stateless per-frame CoM detection (holds only its configuration)."""
+    """Per-frame CoM detection; keeps only its configuration and, per keypoint name list seen, where the
+    torso keypoints are in it (a detector sends the same list every frame)."""
+
+    _MAX_LAYOUTS = 8
 
     def __init__(self, extrinsics: CameraExtrinsics = CameraExtrinsics(), body: EllipsoidBodyModel = EllipsoidBodyModel(),
                  cfg: MeasurementConfig = MeasurementConfig()):
@@ -57,46 +71,79 @@ class ComMeasurer:
         self.body = body
         self.cfg = cfg
 
-    def torso_points(self, frame: KeypointFrame, depth_m: np.ndarray, K: CameraIntrinsics) -> tuple[np.ndarray, tuple[str, ...]]:
-        """Valid torso keypoints in base_link (M, 3) [m] and their names. Raises ValueError on a depth image
-        whose size differs from ``K``'s."""
-        rows = [i for i, n in enumerate(frame.names) if n in TORSO_KEYPOINTS]
-        if not rows:
-            return np.zeros((0, 3)), ()
-        names = tuple(frame.names[i] for i in rows)
+    @property
+    def body(self) -> EllipsoidBodyModel:
+        return self._body
+
+    @body.setter
+    def body(self, body: EllipsoidBodyModel) -> None:
+        self._body = body
+        self._layouts: dict[tuple[str, ...], _TorsoLayout] = {}  # they hold the body's offsets
+
+    def _layout(self, names: tuple[str, ...]) -> _TorsoLayout:
+        layout = self._layouts.get(names)
+        if layout is None:
+            rows = [i for i, n in enumerate(names) if n in TORSO_KEYPOINTS]
+            torso = tuple(names[i] for i in rows)
+            offsets = np.array([self._body.offset(n) for n in torso], dtype=float).reshape(-1, 2)
+            layout = _TorsoLayout(np.array(rows, dtype=np.intp), torso, offsets)
+            if len(self._layouts) >= self._MAX_LAYOUTS:
+                self._layouts.clear()
+            self._layouts[names] = layout
+        return layout
+
+    def _torso(self, frame: KeypointFrame, depth_m: np.ndarray,
+               K: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+        """Valid torso keypoints in base_link (M, 3) [m], their CoM offsets (M, 2) [m] and names."""
+        layout = self._layout(tuple(frame.names))
+        if not layout.names:
+            return np.zeros((0, 3)), np.zeros((0, 2)), ()
+        rows = layout.rows
         pts = self.extrinsics.optical_to_base(
             lift_pixels(frame.uv[rows], frame.confidence[rows], (frame.width, frame.height), depth_m, K,
                         min_confidence=self.cfg.min_confidence, lookup=self.cfg.lookup))
-        ok = np.all(np.isfinite(pts), axis=1) & (pts[:, 2] >= self.cfg.min_height) & (pts[:, 2] <= self.cfg.max_height)
-        return pts[ok], tuple(n for n, k in zip(names, ok) if k)
+        z = pts[:, 2]
+        ok = np.isfinite(pts).all(axis=1) & (z >= self.cfg.min_height) & (z <= self.cfg.max_height)
+        return pts[ok], layout.offsets[ok], tuple(compress(layout.names, ok.tolist()))
+
+    def torso_points(self, frame: KeypointFrame, depth_m: np.ndarray, K: CameraIntrinsics) -> tuple[np.ndarray, tuple[str, ...]]:
+        """Valid torso keypoints in base_link (M, 3) [m] and their names. Raises ValueError on a depth image
+        whose size differs from ``K``'s."""
+        pts, _, names = self._torso(frame, depth_m, K)
+        return pts, names
 
     def measure(self, frame: KeypointFrame, depth_m: np.ndarray, K: CameraIntrinsics | None) -> ComMeasurement | Rejection:
         """The CoM detection of ``frame`` with the depth image ``depth_m`` [m] (H, W) it was paired with."""
         if K is None:
             return Rejection.BAD_INPUT
         try:
-            pts, names = self.torso_points(frame, depth_m, K)
+            pts, offsets, names = self._torso(frame, depth_m, K)
         except ValueError:
             return Rejection.BAD_INPUT
         need = max(1, self.cfg.min_torso_points)
         if len(names) < need:
             return Rejection.FEW_POINTS
-        votes = self.body.votes(pts, names)
-        c = self.cfg
-        inside = (votes[:, 0] >= c.roi_x[0]) & (votes[:, 0] <= c.roi_x[1]) & (votes[:, 1] >= c.roi_y[0]) & \
-                 (votes[:, 1] <= c.roi_y[1])
-        if inside.sum() < need:
+        votes = pts[:, :2] + offsets  # the body model's votes (EllipsoidBodyModel.votes)
+        inside = self._in_roi(votes)
+        if np.count_nonzero(inside) < need:
             return Rejection.FEW_POINTS
         votes, pts = votes[inside], pts[inside]
         com = _median(votes)
-        keep = np.hypot(*(votes - com).T) <= self.cfg.max_vote_spread
-        if keep.sum() < need:
+        d = votes - com
+        keep = np.hypot(d[:, 0], d[:, 1]) <= self.cfg.max_vote_spread
+        n_keep = np.count_nonzero(keep)
+        if n_keep < need:
             return Rejection.FEW_POINTS
-        if not keep.all():
+        if n_keep < len(keep):
             votes, pts = votes[keep], pts[keep]
             com = _median(votes)
-        spread = votes.std(axis=0) if len(votes) > 1 else np.zeros(2)
-        return ComMeasurement(frame.stamp_ns, com, _median(pts), int(len(votes)), spread)
+        return ComMeasurement(frame.stamp_ns, com, _median(pts), int(len(votes)), _std(votes))
+
+    def _in_roi(self, votes: np.ndarray) -> np.ndarray:
+        """Which CoM votes (N, 2) [m] lie in the region of base_link where a user can be."""
+        c = self.cfg
+        x, y = votes[:, 0], votes[:, 1]
+        return (x >= c.roi_x[0]) & (x <= c.roi_x[1]) & (y >= c.roi_y[0]) & (y <= c.roi_y[1])
 
 
 def _median(a: np.ndarray) -> np.ndarray:
@@ -104,3 +151,13 @@ def _median(a: np.ndarray) -> np.ndarray:
     s = np.sort(a, axis=0)
     n = s.shape[0]
     return 0.5 * (s[(n - 1) // 2] + s[n // 2])
+
+
+def _std(a: np.ndarray) -> np.ndarray:
+    """Per-column population SD of a small (n, k) array, 0 for n = 1: ``a.std(axis=0)``'s arithmetic without
+    its overhead."""
+    n = a.shape[0]
+    if n < 2:
+        return np.zeros(a.shape[1])
+    d = a - np.add.reduce(a, axis=0, keepdims=True) / n
+    return np.sqrt(np.add.reduce(d * d, axis=0) / n)

@@ -1,5 +1,5 @@
-"""Unscented Kalman filter of the planar CoM in ``base_link`` (filterpy ``UnscentedKalmanFilter`` with
-``MerweScaledSigmaPoints``), with two motion models.
+"""Unscented Kalman filter of the planar CoM in ``base_link`` (the equations of filterpy's
+``UnscentedKalmanFilter`` with ``MerweScaledSigmaPoints``, in :class:`MerweUkf`), with two motion models.
 
 ``paper`` (Chalvatzaki et al. 2019, Eq. 1), state (qx [m], qy [m], v [m/s], omega [rad/s])::
 
@@ -25,15 +25,21 @@ in operation each prediction is one LRF period.
 Observation: the detected CoM (qx, qy), linear, noise SD ``obs_sigma`` = (0.15, 0.20) m in the paper.
 Sigma points: alpha = 1, beta = 2, kappa = 0, so every weight is non-negative and the unscented
 transform cannot produce an indefinite covariance.
+
+Implementation: :class:`MerweUkf` is a lean numpy version of filterpy's filter (precomputed weights,
+LAPACK ``dpotrf`` directly, all sigma points at once, the linear update in closed form with an explicit
+2 x 2 inverse); filterpy's per-call overhead was most of the step's time. ``tests/unit/test_com_ukf.py``
+keeps filterpy as the reference: with both models the state and covariance equal filterpy's to 1e-10
+after a step from the same state, and to 1e-9 along 400-step random trajectories.
 """
 
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 from scipy.linalg.lapack import dpotrf as _dpotrf
 
 MODELS = ("paper", "ctrv")
@@ -208,42 +214,84 @@ def make_model(cfg: UkfConfig):
     return PaperModel(cfg) if cfg.model == "paper" else CtrvModel(cfg)
 
 
-def _hx(x: np.ndarray) -> np.ndarray:
-    return x[:2]
+# ----------------------------------------------------------------------------------------------------------
+# Unscented Kalman filter core
+# ----------------------------------------------------------------------------------------------------------
+class MerweUkf:
+    """The unscented Kalman filter equations of filterpy's ``UnscentedKalmanFilter`` with
+    ``MerweScaledSigmaPoints``, without its per-call overhead, for a state whose first two entries are
+    observed directly (the CoM position (qx, qy) [m] in base_link).
 
+    ``x`` (n,) and ``P`` (n, n) are the state and covariance in the model's units. Sigma points: the rows of
+    the upper Cholesky factor U of (n + lambda) P (P = U^T U / (n + lambda), LAPACK ``dpotrf``), added to
+    and subtracted from x with the model's ``residual_x`` (which wraps angles), ordered x, x + U_k, x - U_k
+    as filterpy's; weights Wm, Wc as filterpy's for (``alpha``, ``beta``, ``kappa``).
 
-class _SigmaPoints(MerweScaledSigmaPoints):
-    """filterpy's scaled sigma points, computed without a Python loop (same points, same weights)."""
+    ``predict`` is filterpy's: the sigma points through ``fx_batch``, their weighted mean (the model's
+    ``x_mean``, e.g. a circular mean of an angle) and covariance (residuals by ``residual_x``) plus Q.
+    ``update`` is the Kalman update in closed form, which is what filterpy's unscented update computes for
+    a linear observation from sigma points drawn at (x, P): their images are x[:2] +- U_k[:2], so
+    S = P[:2, :2] + R and Pxz = P[:, :2] exactly (an angle's offsets must stay within +-pi for the wrapped
+    residuals to agree, which the heading cap of :class:`ComUkf` and the default ``init_sigma_theta``
+    guarantee). The unit tests check both steps against filterpy (1e-10 per step, 1e-9 over 400 steps).
+    """
 
-    def sigma_points(self, x, P):
-        n = self.n
-        U, info = _dpotrf((self.alpha ** 2 * (n + self.kappa)) * P, lower=0, clean=1)
+    def __init__(self, model, alpha: float = 1.0, beta: float = 2.0, kappa: float = 0.0):
+        n = model.dim_x
+        lam = alpha ** 2 * (n + kappa) - n
+        self.n = n
+        self.scale = lam + n                          # sigma points: U^T U = scale * P
+        self.Wm = np.full(2 * n + 1, 0.5 / (n + lam))
+        self.Wc = self.Wm.copy()
+        self.Wm[0] = lam / (n + lam)
+        self.Wc[0] = lam / (n + lam) + (1.0 - alpha ** 2 + beta)
+        self._fx_batch = model.fx_batch
+        self._residual = model.residual_x
+        self._mean = model.x_mean
+        self._vector_residual = model.residual_x is np.subtract
+        self.x = np.zeros(n)
+        self.P = np.eye(n)
+
+    def sigma_points(self, x: np.ndarray, P: np.ndarray) -> np.ndarray:
+        """The 2n + 1 sigma points (rows) of N(x, P); raises ``np.linalg.LinAlgError`` when P is not
+        positive definite."""
+        U, info = _dpotrf(self.scale * P, lower=0, clean=1)
         if info != 0:
             raise np.linalg.LinAlgError(f"covariance is not positive definite (dpotrf info {info})")
-        # rows of the upper factor U (P = U^T U) are the offsets, as in filterpy
+        n = self.n
         sigmas = np.empty((2 * n + 1, n))
         sigmas[0] = x
-        sigmas[1:n + 1] = self.subtract(x, -U)  # the model's subtract wraps angles
-        sigmas[n + 1:] = self.subtract(x, U)
+        if self._vector_residual:
+            np.add(x, U, out=sigmas[1:n + 1])
+            np.subtract(x, U, out=sigmas[n + 1:])
+        else:  # x - (-U_k) and x - U_k through the model's (angle-wrapping) subtraction, as filterpy
+            offsets = np.empty((2 * n, n))
+            np.negative(U, out=offsets[:n])
+            offsets[n:] = U
+            sigmas[1:] = self._residual(x, offsets)
         return sigmas
 
+    def predict(self, dt: float, Q: np.ndarray) -> None:
+        """One unscented prediction over ``dt`` [s] with process noise ``Q`` (n, n)."""
+        sigmas = self._fx_batch(self.sigma_points(self.x, self.P), dt)
+        x = self.Wm @ sigmas if self._mean is None else self._mean(sigmas, self.Wm)
+        d = sigmas - x if self._vector_residual else self._residual(sigmas, x)
+        self.P = (d.T * self.Wc) @ d + Q
+        self.x = x
 
-class _Ukf(UnscentedKalmanFilter):
-    """filterpy's UKF with the per-sigma-point loops of the process step and the cross-covariance done
-    as array operations (``fx_batch`` maps all sigma points at once); the filter equations are filterpy's."""
-
-    def __init__(self, *args, fx_batch, **kwargs):
-        super().__init__(*args, **kwargs)
-        self._fx_batch = fx_batch
-
-    def compute_process_sigmas(self, dt, fx=None, **fx_args):
-        sigmas = self.points_fn.sigma_points(self.x, self.P)
-        self.sigmas_f = self._fx_batch(sigmas, dt)
-
-    def cross_variance(self, x, z, sigmas_f, sigmas_h):
-        dx = self.residual_x(sigmas_f, x)
-        dz = sigmas_h - z
-        return (dx * self.Wc[:, None]).T @ dz
+    def update(self, z: np.ndarray, R: np.ndarray) -> None:
+        """Fuse an observation ``z`` (2,) of x[:2] with noise covariance ``R`` (2, 2) (same units as x[:2]).
+        Raises ``np.linalg.LinAlgError`` when the innovation covariance is singular."""
+        P = self.P
+        S = P[:2, :2] + R
+        (a, b), (c, d) = S.tolist()
+        det = a * d - b * c
+        if not det > 0.0:
+            raise np.linalg.LinAlgError(f"innovation covariance is not positive definite (det {det})")
+        S_inv = np.array([[d, -b], [-c, a]]) / det
+        K = P[:, :2] @ S_inv                          # Pxz S^-1
+        self.x = self.x + K @ (z - self.x[:2])
+        self.P = P - K @ S @ K.T
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -260,32 +308,27 @@ class ComUkf:
     def __init__(self, cfg: UkfConfig = UkfConfig()):
         self.cfg = cfg
         self.model = make_model(cfg)
-        n = self.model.dim_x
-        self.points = _SigmaPoints(n, alpha=1.0, beta=2.0, kappa=0.0, subtract=self.model.residual_x)
-        self.kf = _Ukf(dim_x=n, dim_z=2, dt=cfg.max_step, hx=_hx, fx=self.model.fx, points=self.points,
-                       x_mean_fn=self.model.x_mean, residual_x=self.model.residual_x,
-                       fx_batch=self.model.fx_batch)
-        self._sigmas_current = False  # kf.sigmas_f were drawn from the current (x, P)
+        self.kf = MerweUkf(self.model, alpha=1.0, beta=2.0, kappa=0.0)  # kf.x, kf.P: the state
         self.repairs = 0  # times P had to be made positive definite again after an update
-        self._max_var = self.model.max_sd ** 2
+        self._max_var_list = (self.model.max_sd ** 2).tolist()
+        self._wrap_heading = self.model.name == "ctrv"
         self.R = np.diag(np.square(cfg.obs_sigma))
-        self.kf.R = self.R.copy()
         self.initialised = False
 
     # -- state ------------------------------------------------------------------------------------------
     def initialise(self, z: np.ndarray) -> None:
-        x, P = self.model.initial(np.asarray(z, dtype=float), self.R)
-        self.kf.x, self.kf.P = x, P
+        """Start at the detection ``z`` = (x, y) [m] in base_link (the model's initial covariance)."""
+        self.kf.x, self.kf.P = self.model.initial(np.asarray(z, dtype=float), self.R)
         self.initialised = True
-        self._sigmas_current = False
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of the state x (n,) and covariance P (n, n)."""
         return self.kf.x.copy(), self.kf.P.copy()
 
     def restore(self, x: np.ndarray, P: np.ndarray) -> None:
+        """Continue from a state of :meth:`state` (copied)."""
         self.kf.x, self.kf.P = x.copy(), P.copy()
         self.initialised = True
-        self._sigmas_current = False
 
     def marginal(self) -> tuple[np.ndarray, np.ndarray]:
         """(x, y, v, omega) and their 4x4 covariance."""
@@ -304,11 +347,10 @@ class ComUkf:
         n = min(MAX_SUBSTEPS, max(1, math.ceil(dt / self.cfg.max_step - 1e-9)))
         h = dt / n
         for _ in range(n):
-            self.kf.Q = self.model.Q(self.kf.x, h)
-            self.kf.predict(dt=h)  # redraws sigmas_f from the prior (x, P) at its end
-            limited = self._limit_covariance()
-        self.kf.P = 0.5 * (self.kf.P + self.kf.P.T)
-        self._sigmas_current = not limited  # else update() redraws them from the limited P
+            self.kf.predict(h, self.model.Q(self.kf.x, h))
+            self._limit_covariance()
+        P = self.kf.P
+        self.kf.P = 0.5 * (P + P.T)
 
     def _repair(self) -> None:
         """Make P positive definite again by lifting its eigenvalues to a floor (counted)."""
@@ -322,7 +364,7 @@ class ComUkf:
         """Scale rows/columns of P whose SD exceeds the model's cap (P -> D P D with D diagonal and
         positive, so P stays positive definite and the correlations are kept). True if P changed."""
         var = self.kf.P.diagonal()
-        if not (var > self._max_var).any():
+        if not any(map(operator.gt, var.tolist(), self._max_var_list)):  # (cheaper than numpy's any at n = 5)
             return False
         d = np.minimum(1.0, self.model.max_sd / np.sqrt(np.maximum(var, 1e-300)))
         self.kf.P = self.kf.P * d[:, None] * d[None, :]
@@ -336,8 +378,9 @@ class ComUkf:
 
     def mahalanobis2(self, z: np.ndarray, R: np.ndarray | None = None) -> float:
         """y^T S^-1 y for the 2x2 innovation covariance S (closed form)."""
-        (a, b), (c, d) = self.innovation(z, R)[1].tolist()
-        y0, y1 = (np.asarray(z, dtype=float) - self.kf.x[:2]).tolist()
+        y, S = self.innovation(z, R)
+        (a, b), (c, d) = S.tolist()
+        y0, y1 = y.tolist()
         det = a * d - b * c
         if not det > 0.0:
             return math.inf
@@ -346,13 +389,10 @@ class ComUkf:
     def update(self, z: np.ndarray, R: np.ndarray | None = None) -> None:
         """Fuse a CoM detection ``z`` = (x, y) [m] in base_link with noise covariance ``R`` (2, 2) [m^2]
         (default: the configured ``obs_sigma``)."""
-        # sigma points of the current (possibly restored) state, so S and Pxz see all of P
-        if not self._sigmas_current:
-            self.kf.sigmas_f = self.points.sigma_points(self.kf.x, self.kf.P)
-        self.kf.update(np.asarray(z, dtype=float), R=self.R if R is None else np.asarray(R, dtype=float))
-        self._sigmas_current = False
-        self.kf.P = 0.5 * (self.kf.P + self.kf.P.T)
+        self.kf.update(np.asarray(z, dtype=float), self.R if R is None else np.asarray(R, dtype=float))
+        P = self.kf.P
+        self.kf.P = 0.5 * (P + P.T)
         if _dpotrf(self.kf.P, lower=0, clean=0)[1] != 0:
             self._repair()
-        if self.model.name == "ctrv":
+        if self._wrap_heading:
             self.kf.x[2] = float(_wrap(self.kf.x[2]))

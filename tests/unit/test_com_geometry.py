@@ -91,6 +91,44 @@ def test_robust_depth_skips_holes_and_background():
     assert np.isnan(robust_depth(np.full((20, 20), np.nan, np.float32), np.array([10.0]), np.array([10.0]), lk)).all()
 
 
+def _robust_depth_reference(depth_m, u, v, lk):
+    """The lookup as documented, pixel by pixel: the window's in-image readings in [min_depth, max_depth],
+    the median of those within ``band`` of their near quartile (NaN with fewer than ``min_valid``)."""
+    h, w = depth_m.shape
+    out = []
+    for uk, vk in zip(u, v):
+        if not (np.isfinite(uk) and np.isfinite(vk) and 0 <= uk < w and 0 <= vk < h):
+            out.append(np.nan)
+            continue
+        c, r = math.floor(uk), math.floor(vk)
+        vals = sorted(float(depth_m[i, j]) for i in range(r - lk.half_window, r + lk.half_window + 1)
+                      for j in range(c - lk.half_window, c + lk.half_window + 1)
+                      if 0 <= i < h and 0 <= j < w and np.isfinite(depth_m[i, j])
+                      and lk.min_depth <= depth_m[i, j] <= lk.max_depth)
+        if len(vals) < lk.min_valid:
+            out.append(np.nan)
+            continue
+        ref = vals[(len(vals) - 1) // 4]
+        near = [z for z in vals if ref - lk.band <= z <= ref + lk.band]
+        out.append(0.5 * (near[(len(near) - 1) // 2] + near[len(near) // 2]))
+    return np.array(out)
+
+
+def test_robust_depth_equals_the_documented_lookup():
+    rng = np.random.default_rng(4)
+    for _ in range(300):
+        h, w = rng.integers(3, 25, 2)
+        d = rng.uniform(0.5, 3.0, (h, w)).astype(np.float32)
+        d[rng.random((h, w)) < rng.uniform(0.0, 0.6)] = np.nan
+        d[rng.random((h, w)) < 0.1] = rng.choice([np.inf, 0.1, 5.0])
+        n = int(rng.integers(1, 7))
+        u, v = rng.uniform(-3, w + 3, n), rng.uniform(-3, h + 3, n)
+        u[rng.random(n) < 0.1] = np.nan
+        lk = DepthLookup(half_window=int(rng.integers(0, 4)), min_valid=int(rng.integers(1, 6)),
+                         band=float(rng.uniform(0.01, 0.5)))
+        np.testing.assert_array_equal(robust_depth(d, u, v, lk), _robust_depth_reference(d, u, v, lk))
+
+
 def test_lift_scales_colour_pixels_to_a_smaller_depth_image():
     Kd = CameraIntrinsics(250.0, 200.0, 159.5, 119.5, 320, 240)
     depth = np.full((240, 320), 1.5, dtype=np.float32)
@@ -149,6 +187,24 @@ def test_vote_median_is_robust_to_one_background_keypoint():
     m = meas.measure(frame, depth, Kd)
     np.testing.assert_allclose(m.xy, com, atol=0.01)
     assert m.n_points == 2
+
+
+def test_detection_follows_a_new_body_model():
+    """The measurer keeps each keypoint list's body-model offsets: replacing the body model replaces them."""
+    cam = S.SyntheticCamera()
+    frame, depth = S.keypoint_frame(0, (-0.6, 0.0), cam), S.render_depth((-0.6, 0.0), cam)
+    meas = ComMeasurer(cam.extrinsics, S.body_model(), MeasurementConfig())
+    before = meas.measure(frame, depth, cam.depth_intrinsics)
+    body = S.body_model()
+    meas.body = EllipsoidBodyModel(body.depth_offset_upper + 0.05, body.depth_offset_hips + 0.05,
+                                   body.shoulder_half_width, body.hip_half_width, body.lateral_offset)
+    after = meas.measure(frame, depth, cam.depth_intrinsics)
+    np.testing.assert_allclose(after.xy - before.xy, (-0.05, 0.0), atol=1e-12)
+    pts, names = meas.torso_points(frame, depth, cam.depth_intrinsics)
+    votes = meas.body.votes(pts, names)
+    np.testing.assert_allclose(after.xy, 0.5 * (np.sort(votes, axis=0)[(len(votes) - 1) // 2]
+                                                + np.sort(votes, axis=0)[len(votes) // 2]), atol=1e-12)
+    np.testing.assert_allclose(after.spread, votes.std(axis=0), rtol=0, atol=1e-15)
 
 
 @pytest.mark.parametrize("com", [(-0.6, 0.0), (-0.55, 0.08), (-0.8, -0.1)])

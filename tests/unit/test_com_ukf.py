@@ -1,5 +1,5 @@
-"""The CoM UKF: models against hand values, filterpy equivalence of the vectorised parts, NEES consistency on
-data simulated from each model, and a positive definite covariance through long camera gaps."""
+"""The CoM UKF: models against hand values, equivalence with filterpy's UnscentedKalmanFilter (the reference),
+NEES consistency on data simulated from each model, and a positive definite covariance through long camera gaps."""
 
 import math
 
@@ -8,7 +8,7 @@ import pytest
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 from scipy.stats import chi2
 
-from gaitstab_ros.com.ukf import MAX_SD_POSITION, ComUkf, CtrvModel, PaperModel, UkfConfig
+from gaitstab_ros.com.ukf import MAX_SD_POSITION, ComUkf, CtrvModel, PaperModel, UkfConfig, make_model
 
 
 def _spd(P):
@@ -40,30 +40,125 @@ def test_ctrv_model(x, dt, expected):
     np.testing.assert_allclose(got, exp, atol=1e-9)
 
 
-# -- built on filterpy: the vectorised parts equal filterpy's own ------------------------------------------------
+# -- filterpy is the reference: the lean filter reproduces its UnscentedKalmanFilter ------------------------
 @pytest.mark.parametrize("model", ["paper", "ctrv"])
-def test_vectorised_parts_equal_filterpy(model):
+def test_sigma_points_and_weights_equal_filterpy(model):
     f = ComUkf(UkfConfig(model=model))
-    assert isinstance(f.kf, UnscentedKalmanFilter) and isinstance(f.points, MerweScaledSigmaPoints)
     rng = np.random.default_rng(3)
     n = f.model.dim_x
     A = rng.normal(size=(n, n))
     P = A @ A.T + n * np.eye(n) * 0.1
     x = rng.normal(size=n)
     ref = MerweScaledSigmaPoints(n, alpha=1.0, beta=2.0, kappa=0.0, subtract=f.model.residual_x)
-    s_ref = ref.sigma_points(x, P)
-    s = f.points.sigma_points(x, P)
-    # any square root gives valid sigma points; both must reproduce the mean and covariance exactly
-    for sig in (s_ref, s):
-        d = f.model.residual_x(sig, x)
-        np.testing.assert_allclose(f.points.Wc @ (d[:, :, None] * d[:, None, :]).reshape(len(sig), -1),
-                                   P.reshape(-1), atol=1e-9)
-    batch = f.model.fx_batch(s, 0.04)
-    np.testing.assert_allclose(batch, np.array([f.model.fx(r, 0.04) for r in s]), atol=1e-12)
-    h = s[:, :2]
-    z = f.points.Wm @ h
-    loop = UnscentedKalmanFilter.cross_variance(f.kf, x, z, s, h)
-    np.testing.assert_allclose(f.kf.cross_variance(x, z, s, h), loop, atol=1e-12)
+    np.testing.assert_allclose(f.kf.Wm, ref.Wm, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(f.kf.Wc, ref.Wc, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(f.kf.sigma_points(x, P), ref.sigma_points(x, P), rtol=0, atol=1e-12)
+    s = f.kf.sigma_points(x, P)
+    np.testing.assert_allclose(f.model.fx_batch(s, 0.04), np.array([f.model.fx(r, 0.04) for r in s]), atol=1e-12)
+    with pytest.raises(np.linalg.LinAlgError):
+        f.kf.sigma_points(x, -P)
+
+
+class _FilterpyComUkf:
+    """The reference: :class:`ComUkf`'s step logic (sub-steps, SD caps, symmetrisation, heading wrap) around
+    filterpy's own ``UnscentedKalmanFilter`` (sigma points redrawn from (x, P) before each update)."""
+
+    def __init__(self, cfg: UkfConfig):
+        self.cfg, self.model = cfg, make_model(cfg)
+        n = self.model.dim_x
+        self.points = MerweScaledSigmaPoints(n, alpha=1.0, beta=2.0, kappa=0.0, subtract=self.model.residual_x)
+        self.kf = UnscentedKalmanFilter(dim_x=n, dim_z=2, dt=cfg.max_step, hx=lambda s: s[:2], fx=self.model.fx,
+                                        points=self.points, x_mean_fn=self.model.x_mean,
+                                        residual_x=self.model.residual_x)
+        self.kf.R = np.diag(np.square(cfg.obs_sigma))
+
+    def initialise(self, z):
+        self.kf.x, self.kf.P = self.model.initial(np.asarray(z, dtype=float), self.kf.R)
+
+    def predict(self, dt):
+        n = min(100, max(1, math.ceil(dt / self.cfg.max_step - 1e-9)))
+        for _ in range(n):
+            self.kf.Q = self.model.Q(self.kf.x, dt / n)
+            self.kf.predict(dt=dt / n)
+            var = self.kf.P.diagonal()
+            if (var > self.model.max_sd ** 2).any():
+                d = np.minimum(1.0, self.model.max_sd / np.sqrt(var))
+                self.kf.P = self.kf.P * d[:, None] * d[None, :]
+        self.kf.P = 0.5 * (self.kf.P + self.kf.P.T)
+
+    def update(self, z, R=None):
+        self.kf.sigmas_f = self.points.sigma_points(self.kf.x, self.kf.P)
+        self.kf.update(np.asarray(z, dtype=float), R=R)
+        self.kf.P = 0.5 * (self.kf.P + self.kf.P.T)
+        if self.model.name == "ctrv":
+            self.kf.x[2] = (self.kf.x[2] + math.pi) % (2 * math.pi) - math.pi
+
+
+CONFIGS = [UkfConfig(model="paper"), UkfConfig(model="ctrv"),
+           UkfConfig(model="paper", position_noise=0.3, velocity_damping=0.5, obs_sigma=(0.03, 0.03)),
+           UkfConfig(model="ctrv", position_noise=0.3, velocity_damping=0.5, obs_sigma=(0.03, 0.03))]
+CONFIG_IDS = ["paper", "ctrv", "paper-project", "ctrv-project"]
+STEP_TOL = 1e-10        # one step from the same (x, P) (observed: < 1e-11)
+TRAJECTORY_TOL = 1e-9   # 400 free-running steps at laser/camera rates (observed: < 1e-10)
+
+
+def _random_steps(n_steps, rng, gaps):
+    """(dt [s], z or None, R or None) of a random walk seen by the camera 60 % of the time; with ``gaps``
+    5 % of the predictions are 1-4 s (camera gaps: the SD caps act) and 15 % are split into sub-steps."""
+    truth = np.array([-0.6, 0.02])
+    for _ in range(n_steps):
+        p = [0.8, 0.15, 0.05] if gaps else [0.9, 0.1, 0.0]
+        dt = rng.choice([rng.uniform(0.005, 0.04), rng.uniform(0.05, 0.2), rng.uniform(1.0, 4.0)], p=p)
+        z = R = None
+        if rng.random() < 0.6:
+            truth = truth + rng.normal(0.0, 0.02, 2)
+            z = truth + rng.normal(0.0, 0.03, 2)
+            R = None if rng.random() < 0.7 else np.diag(rng.uniform(0.01, 0.2, 2) ** 2)
+        yield dt, z, R
+
+
+def _assert_same(lean, ref, tol, what):
+    x, P = lean.state()
+    np.testing.assert_allclose(x, ref.kf.x, rtol=tol, atol=tol, err_msg=what)
+    np.testing.assert_allclose(P, ref.kf.P, rtol=tol, atol=tol, err_msg=what)
+
+
+@pytest.mark.parametrize("cfg", CONFIGS, ids=CONFIG_IDS)
+def test_each_step_equals_filterpy(cfg):
+    """400 random predict / update steps, long camera gaps that hit the SD caps included, each started
+    from the same (x, P) in both filters: the results equal filterpy's to STEP_TOL."""
+    lean, ref = ComUkf(cfg), _FilterpyComUkf(cfg)
+    lean.initialise([-0.6, 0.02])
+    for k, (dt, z, R) in enumerate(_random_steps(400, np.random.default_rng(7), gaps=True)):
+        ref.kf.x, ref.kf.P = lean.state()
+        lean.predict(dt)
+        ref.predict(dt)
+        _assert_same(lean, ref, STEP_TOL, f"step {k}: predict {dt:.3f} s")
+        if z is not None:
+            ref.kf.x, ref.kf.P = lean.state()
+            lean.update(z, R)
+            ref.update(z, R)
+            _assert_same(lean, ref, STEP_TOL, f"step {k}: update")
+    assert lean.repairs == 0
+
+
+@pytest.mark.parametrize("cfg", CONFIGS, ids=CONFIG_IDS)
+def test_trajectory_equals_filterpy(cfg):
+    """400 free-running random steps at laser/camera rates (sub-steps included): the two filters stay equal
+    to TRAJECTORY_TOL. Rounding errors can grow along a trajectory, in filterpy against itself too: with the
+    detections changed by 1e-15 (relative), filterpy's CTRV with the paper's noise drifts by 1e-8 over
+    400 steps for some random walks (seed 11), and by O(1) over multi-second camera gaps (the heading is
+    unobservable there); the per-step test above covers those steps."""
+    lean, ref = ComUkf(cfg), _FilterpyComUkf(cfg)
+    lean.initialise([-0.6, 0.02])
+    ref.initialise([-0.6, 0.02])
+    for k, (dt, z, R) in enumerate(_random_steps(400, np.random.default_rng(12), gaps=False)):
+        lean.predict(dt)
+        ref.predict(dt)
+        if z is not None:
+            lean.update(z, R)
+            ref.update(z, R)
+        _assert_same(lean, ref, TRAJECTORY_TOL, f"step {k}")
 
 
 def test_update_is_the_kalman_update_for_the_linear_observation():
