@@ -16,7 +16,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--table", choices=("architectures", "windows", "baselines", "all"), default="all")
     p.add_argument("--quick", action="store_true",
                    help="reduced run for CI: 2 epochs, three subjects, small models (minutes; not comparable)")
-    p.add_argument("--epochs", type=int, default=None, help="training epochs (default 15; quick 2)")
+    p.add_argument("--epochs", type=int, default=None, help="training epochs (default 40; quick 2)")
     p.add_argument("--json", type=Path, default=None, help="write all results as JSON here")
     p.add_argument("--roc", type=Path, default=None, help="write the ROC figure (PNG) here")
     p.add_argument("--threads", type=int, default=2, help="torch threads for training (default 2)")

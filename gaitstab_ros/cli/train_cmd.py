@@ -14,7 +14,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data", type=Path, default=Path("data/default"),
                    help="simulated dataset (default data/default; simulated with the documented defaults if missing)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default: the project's models/)")
-    p.add_argument("--epochs", type=int, default=15)
+    p.add_argument("--epochs", type=int, default=None, help="training epochs (default: the experiments' 40)")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
 
@@ -37,7 +37,8 @@ def run(args: argparse.Namespace) -> int:
     info = {"dataset": str(args.data), "generator": manifest.get("generator"), "seed": manifest.get("seed"),
             "totals": manifest.get("totals")}
     base = ExperimentConfig()
-    cfg = replace(base, train=replace(base.train, epochs=args.epochs, threads=args.threads, seed=args.seed),
+    epochs = args.epochs if args.epochs is not None else base.train.epochs
+    cfg = replace(base, train=replace(base.train, epochs=epochs, threads=args.threads, seed=args.seed),
                   seed=args.seed)
     out = args.out or models_dir()
     res = train_shipped(sessions, out, cfg, data_info=info)

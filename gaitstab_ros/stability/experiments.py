@@ -45,9 +45,11 @@ class ExperimentConfig:
     # from MonitorConfig.warmup_frames (40) frames on, and stumbles cut the valid runs short (CoM STALE)
     min_clip_length: int = 40
     val_fraction: float = 0.2
-    # The paper's optimiser and schedule; mini-batches of 64 clips instead of 256, so that the CPU budget
-    # (30 min for every table on 2 cores) buys ~4x more gradient steps (docs/results.md says so).
-    train: TrainConfig = TrainConfig(epochs=15, batch_size=64)
+    # The paper's optimiser and schedule, with mini-batches of 16 clips instead of 256 and 40 epochs: this
+    # dataset gives only ~200-270 training clips per fold, so 256-clip batches would mean one step per epoch.
+    # Chosen by the validation loss of the training subjects (folds S1 and S3: 0.231/0.234 with 64 x 15,
+    # 0.183-0.203 with 16 x 30, 0.186 with 16 x 40), never by test-subject scores (docs/results.md).
+    train: TrainConfig = TrainConfig(epochs=40, batch_size=16)
     augment: AugmentConfig = AugmentConfig()
     thresholds: LabelThresholds = LabelThresholds()
     svm_max_train: int = 8000
