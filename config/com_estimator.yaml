@@ -29,9 +29,12 @@
     shoulder_half_width: 0.155
     hip_half_width: 0.095
     com_lateral_offset: 0.0
-    # -- UKF: the paper's motion model with its sigma_v, sigma_omega; obs_sigma, position_noise and
-    #    velocity_damping chosen by measured error on training sessions (paper: 0.15/0.20 m, 0, 0; docs/com.md)
-    motion_model: paper
+    # -- UKF: constant turn rate and velocity (ctrv) with the paper's sigma_v, sigma_omega; chosen over the
+    #    paper's Eq. 1 on the training seeds 11-12 (15 Dec): equal mean RMSE, but only ctrv beats the raw
+    #    detections on every training session (10/10 against 8/10; docs/results.md). obs_sigma,
+    #    position_noise and velocity_damping chosen by measured error on training sessions (paper:
+    #    0.15/0.20 m, 0, 0; docs/com.md)
+    motion_model: ctrv
     sigma_v: 0.98
     sigma_omega: 1.88
     position_noise: 0.3
