@@ -22,13 +22,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--threads", type=int, default=2, help="torch threads for training (default 2)")
 
 
-def ensure_dataset(path: Path) -> None:
+def ensure_dataset(path: Path, seed: int = 0) -> None:
+    """Simulate the default five-subject cohort with ``seed`` into ``path`` unless a dataset is there."""
     if (path / "manifest.json").is_file():
         return
     from gaitstab_ros.sim.dataset import default_dataset
 
-    print(f"no dataset at {path}: simulating the default benchmark (five subjects) ...", flush=True)
-    default_dataset(path)
+    print(f"no dataset at {path}: simulating the default benchmark (five subjects, seed {seed}) ...", flush=True)
+    default_dataset(path, seed=seed)
 
 
 def run(args: argparse.Namespace) -> int:

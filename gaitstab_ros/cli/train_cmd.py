@@ -9,10 +9,21 @@ from pathlib import Path
 from gaitstab_ros.cli import CliError
 from gaitstab_ros.paths import models_dir
 
+# The shipped model trains on three simulated cohorts (15 sessions): one cohort gives only ~300 clips, and a
+# model trained on so few varied by retraining more than the changes it was retrained for. The benchmark's
+# leave-one-subject-out experiments keep to data/default (seed 0), as the paper's protocol.
+DEFAULT_SEEDS = (0, 100, 200)
+
+
+def default_folder(seed: int) -> Path:
+    return Path("data/default") if seed == 0 else Path(f"data/cohort-seed{seed}")
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--data", type=Path, default=Path("data/default"),
-                   help="simulated dataset (default data/default; simulated with the documented defaults if missing)")
+    p.add_argument("--data", type=Path, nargs="+", default=None,
+                   help="simulated dataset folder(s) to train on (default: the default cohort at seeds "
+                        f"{', '.join(map(str, DEFAULT_SEEDS))}: data/default and data/cohort-seed<N>, "
+                        "simulated if missing)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default: the project's models/)")
     p.add_argument("--epochs", type=int, default=None, help="training epochs (default: the experiments' 40)")
     p.add_argument("--threads", type=int, default=2)
@@ -28,14 +39,20 @@ def run(args: argparse.Namespace) -> int:
     from gaitstab_ros.stability.shipping import train_shipped
     from gaitstab_ros.stability.train import TrainConfig
 
-    ensure_dataset(args.data)
-    try:
-        sessions = load_dataset(args.data)
-    except (FileNotFoundError, ValueError) as exc:
-        raise CliError(str(exc)) from None
-    manifest = json.loads((args.data / "manifest.json").read_text())
-    info = {"dataset": str(args.data), "generator": manifest.get("generator"), "seed": manifest.get("seed"),
-            "totals": manifest.get("totals")}
+    folders = args.data
+    if folders is None:
+        folders = [default_folder(seed) for seed in DEFAULT_SEEDS]
+        for seed, folder in zip(DEFAULT_SEEDS, folders):
+            ensure_dataset(folder, seed)
+    sessions, info = [], {"datasets": []}
+    for folder in folders:
+        try:
+            sessions += load_dataset(folder)
+            manifest = json.loads((folder / "manifest.json").read_text())
+        except (FileNotFoundError, ValueError, OSError) as exc:
+            raise CliError(f"{folder}: {exc}") from None
+        info["datasets"].append({"dataset": str(folder), "generator": manifest.get("generator"),
+                                 "seed": manifest.get("seed"), "totals": manifest.get("totals")})
     base = ExperimentConfig()
     epochs = args.epochs if args.epochs is not None else base.train.epochs
     cfg = replace(base, train=replace(base.train, epochs=epochs, threads=args.threads, seed=args.seed),
