@@ -19,6 +19,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--epochs", type=int, default=None, help="training epochs (default 40; quick 2)")
     p.add_argument("--json", type=Path, default=None, help="write all results as JSON here")
     p.add_argument("--roc", type=Path, default=None, help="write the ROC figure (PNG) here")
+    p.add_argument("--reliability", type=Path, default=None,
+                   help="write the reliability diagram (PNG) of the networks here")
     p.add_argument("--threads", type=int, default=2, help="torch threads for training (default 2)")
 
 
@@ -39,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     from gaitstab_ros.stability.dataset import load_dataset
     from gaitstab_ros.stability.model import ModelConfig
     from gaitstab_ros.stability.report import (PAPER_TABLE_III_MEAN, PAPER_TABLE_IV_MEAN, baselines_table,
-                                               per_subject_table, roc_figure)
+                                               per_subject_table, reliability_figure, roc_figure)
     from gaitstab_ros.stability.train import TrainConfig
 
     ensure_dataset(args.data)
@@ -75,6 +77,10 @@ def run(args: argparse.Namespace) -> int:
             rows = {k: v for k, v in t["baselines"].items() if k != "Rule-based"}
             roc_figure(rows, subjects, args.roc)
             print(f"\nROC figure: {args.roc}")
+        if args.reliability is not None:
+            reliability_figure({k: v for k, v in t["baselines"].items() if k in ("LSTM", "FC1+FC2+LSTM")},
+                               subjects, args.reliability)
+            print(f"reliability diagram: {args.reliability}")
     print(f"\nwall time {res['wall_s']:.0f} s")
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -161,7 +161,9 @@ def _score(sessions: list[SessionData], probs=None, preds=None, monitor: Monitor
     out = frame_metrics(y, pred)
     out["auc"] = auc(y, prob) if prob is not None else float("nan")
     if prob is not None:
-        out["ece"] = calibration(y, prob)["ece"]
+        cal = calibration(y, prob)
+        out["ece"] = cal["ece"]
+        out["reliability"] = {k: cal[k] for k in ("bin_edges", "mean_predicted", "observed", "count")}
     out["episodes"] = eps["episodes"]
     out["episode_recall"] = eps["detected"] / eps["episodes"] if eps["episodes"] else float("nan")
     out["mean_delay_s"] = float(np.mean(eps["delays"])) if eps["delays"] else float("nan")
@@ -204,6 +206,7 @@ def run_svm_fold(fold: Fold, cfg: ExperimentConfig) -> dict:
         preds.append(pr)
     out = _score(fold.test, probs=scores, preds=preds)
     out.pop("ece", None)  # decision values are not probabilities
+    out.pop("reliability", None)
     return out
 
 

@@ -93,3 +93,37 @@ def roc_figure(rows: dict[str, dict], subjects: list[str], path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
     plt.close(fig)
+
+
+def reliability_figure(rows: dict[str, dict], subjects: list[str], path: Path) -> None:
+    """Reliability diagram of each probabilistic model: observed Fall Risk frequency against the mean
+    predicted probability per bin, the folds' test frames pooled (bins weighted by their frame counts)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(4.2, 4.0), dpi=110)
+    for name, res in rows.items():
+        rel = [res["per_subject"][s].get("reliability") for s in subjects]
+        rel = [r for r in rel if r]
+        if not rel:
+            continue
+        count = np.sum([np.asarray(r["count"], float) for r in rel], axis=0)
+        mp = np.nansum([np.nan_to_num(np.asarray(r["mean_predicted"], float)) * np.asarray(r["count"]) for r in rel],
+                       axis=0)
+        ob = np.nansum([np.nan_to_num(np.asarray(r["observed"], float)) * np.asarray(r["count"]) for r in rel],
+                       axis=0)
+        keep = count > 0
+        ece = res["mean"].get("ece", float("nan"))
+        ax.plot(mp[keep] / count[keep], ob[keep] / count[keep], "o-", ms=3,
+                label=f"{name} (ECE {100 * ece:.1f} %)")
+    ax.plot([0, 1], [0, 1], "k:", label="perfectly calibrated")
+    ax.set_xlabel("mean predicted P(Fall Risk)")
+    ax.set_ylabel("observed Fall Risk frequency")
+    ax.set_title("Reliability, leave-one-subject-out")
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)

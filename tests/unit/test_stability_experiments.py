@@ -1,0 +1,52 @@
+"""The experiments command end to end on a tiny simulated dataset (``--quick``): tables, JSON, figures."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(600)]
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("experiments")
+    data = tmp / "data"
+    cli = [sys.executable, "-m", "gaitstab_ros.cli"]
+    subprocess.run(cli + ["simulate", "--subjects", "3", "--duration", "25", "--seed", "5", "--quiet",
+                          "--out", str(data)], check=True, capture_output=True, timeout=300)
+    res = subprocess.run(cli + ["experiments", "--data", str(data), "--table", "baselines", "--quick",
+                                "--threads", "1", "--json", str(tmp / "r.json"), "--roc", str(tmp / "roc.png"),
+                                "--reliability", str(tmp / "rel.png")],
+                         capture_output=True, text=True, timeout=540)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    return tmp, res.stdout, json.loads((tmp / "r.json").read_text())
+
+
+def test_quick_baselines_table_has_every_method_and_metric(quick_run):
+    tmp, out, doc = quick_run
+    assert doc["quick"] is True and len(doc["subjects"]) == 3
+    rows = doc["tables"]["baselines"]
+    assert set(rows) == {"Rule-based", "SVM", "LSTM", "FC1+FC2+LSTM"}
+    for name, row in rows.items():
+        assert set(row["per_subject"]) == set(doc["subjects"])
+        for key in ("precision", "recall", "f_score", "accuracy"):
+            v = row["mean"][key]
+            assert np.isnan(v) or 0.0 <= v <= 1.0, (name, key, v)
+    for name in ("SVM", "LSTM", "FC1+FC2+LSTM"):
+        assert 0.0 <= rows[name]["mean"]["auc"] <= 1.0
+    assert "Table V" in out and "F-score" in out
+
+
+def test_networks_report_calibration_and_figures_are_written(quick_run):
+    tmp, _, doc = quick_run
+    for name in ("LSTM", "FC1+FC2+LSTM"):
+        for subject, row in doc["tables"]["baselines"][name]["per_subject"].items():
+            rel = row["reliability"]
+            assert len(rel["count"]) == 10 and sum(rel["count"]) == row["frames"]
+            assert 0.0 <= row["ece"] <= 1.0
+    assert "reliability" not in doc["tables"]["baselines"]["SVM"]["per_subject"][doc["subjects"][0]]
+    for png in ("roc.png", "rel.png"):
+        assert (tmp / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
