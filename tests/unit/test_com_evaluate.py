@@ -27,7 +27,12 @@ def test_evaluate_com_writes_table_json_and_figure(bags, tmp_path, capsys):
     assert s["detections"] > 50 and s["estimates"] > 100
     for key in ("rmse_ukf", "rmse_hold", "rmse_ukf_det", "rmse_raw"):
         assert 0.0 < s[key] < 0.2, (key, s[key])
-    assert d["params"]["motion_model"] == "paper" and "meets_target" in d
+    # the parameters used are the shipped config's (config/com_estimator.yaml)
+    from gaitstab_ros.com import config as com_config
+    from gaitstab_ros.paths import config_dir
+
+    shipped = com_config.load(config_dir() / "com_estimator.yaml")["motion_model"]
+    assert d["params"]["motion_model"] == shipped and "meets_target" in d
     assert fig.stat().st_size < 300_000 and fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
