@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -68,62 +69,60 @@ def baselines_table(rows: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
-def roc_figure(rows: dict[str, dict], subjects: list[str], path: Path) -> None:
-    """ROC of each model pooled over the folds' per-subject curves (mean TPR on a common FPR grid)."""
+def _fold_values(res: dict, subjects: list[str], key: str) -> list[dict]:
+    """The per-subject entries ``key`` of one model's results, where present."""
+    return [v for v in (res["per_subject"][s].get(key) for s in subjects) if v]
+
+
+@contextmanager
+def _square_figure(path: Path, title: str, xlabel: str, ylabel: str, diagonal: str, legend_loc: str):
+    """A small square PNG with the unit diagonal (chance / perfect calibration) drawn, saved at ``path``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    grid = np.linspace(0, 1, 101)
     fig, ax = plt.subplots(figsize=(4.2, 4.0), dpi=110)
-    for name, res in rows.items():
-        curves = [res["per_subject"][s].get("roc") for s in subjects]
-        curves = [c for c in curves if c]
-        if not curves:
-            continue
-        tpr = np.mean([np.interp(grid, c["fpr"], c["tpr"]) for c in curves], axis=0)
-        ax.plot(grid, tpr, label=f"{name} (AUC {100 * res['mean']['auc']:.1f})")
-    ax.plot([0, 1], [0, 1], "k:", label="chance")
-    ax.set_xlabel("false positive rate")
-    ax.set_ylabel("true positive rate")
-    ax.set_title("ROC, leave-one-subject-out")
-    ax.legend(fontsize=7, loc="lower right")
+    yield ax
+    ax.plot([0, 1], [0, 1], "k:", label=diagonal)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend(fontsize=7, loc=legend_loc)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
     plt.close(fig)
+
+
+def roc_figure(rows: dict[str, dict], subjects: list[str], path: Path) -> None:
+    """ROC of each model pooled over the folds' per-subject curves (mean TPR on a common FPR grid)."""
+    grid = np.linspace(0, 1, 101)
+    with _square_figure(path, "ROC, leave-one-subject-out", "false positive rate", "true positive rate",
+                        "chance", "lower right") as ax:
+        for name, res in rows.items():
+            curves = _fold_values(res, subjects, "roc")
+            if curves:
+                tpr = np.mean([np.interp(grid, c["fpr"], c["tpr"]) for c in curves], axis=0)
+                ax.plot(grid, tpr, label=f"{name} (AUC {100 * res['mean']['auc']:.1f})")
 
 
 def reliability_figure(rows: dict[str, dict], subjects: list[str], path: Path) -> None:
     """Reliability diagram of each probabilistic model: observed Fall Risk frequency against the mean
     predicted probability per bin, the folds' test frames pooled (bins weighted by their frame counts)."""
-    import matplotlib
+    with _square_figure(path, "Reliability, leave-one-subject-out", "mean predicted P(Fall Risk)",
+                        "observed Fall Risk frequency", "perfectly calibrated", "upper left") as ax:
+        for name, res in rows.items():
+            rel = _fold_values(res, subjects, "reliability")
+            if not rel:
+                continue
+            count = np.sum([np.asarray(r["count"], float) for r in rel], axis=0)
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+            def pooled(key: str) -> np.ndarray:  # count-weighted sum over the folds (empty bins are NaN)
+                return np.sum([np.nan_to_num(np.asarray(r[key], float)) * np.asarray(r["count"]) for r in rel],
+                              axis=0)
 
-    fig, ax = plt.subplots(figsize=(4.2, 4.0), dpi=110)
-    for name, res in rows.items():
-        rel = [res["per_subject"][s].get("reliability") for s in subjects]
-        rel = [r for r in rel if r]
-        if not rel:
-            continue
-        count = np.sum([np.asarray(r["count"], float) for r in rel], axis=0)
-        mp = np.nansum([np.nan_to_num(np.asarray(r["mean_predicted"], float)) * np.asarray(r["count"]) for r in rel],
-                       axis=0)
-        ob = np.nansum([np.nan_to_num(np.asarray(r["observed"], float)) * np.asarray(r["count"]) for r in rel],
-                       axis=0)
-        keep = count > 0
-        ece = res["mean"].get("ece", float("nan"))
-        ax.plot(mp[keep] / count[keep], ob[keep] / count[keep], "o-", ms=3,
-                label=f"{name} (ECE {100 * ece:.1f} %)")
-    ax.plot([0, 1], [0, 1], "k:", label="perfectly calibrated")
-    ax.set_xlabel("mean predicted P(Fall Risk)")
-    ax.set_ylabel("observed Fall Risk frequency")
-    ax.set_title("Reliability, leave-one-subject-out")
-    ax.legend(fontsize=7, loc="upper left")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
+            keep = count > 0
+            ece = res["mean"].get("ece", float("nan"))
+            ax.plot(pooled("mean_predicted")[keep] / count[keep], pooled("observed")[keep] / count[keep], "o-",
+                    ms=3, label=f"{name} (ECE {100 * ece:.1f} %)")
