@@ -120,6 +120,14 @@ def _clips(sessions: list[SessionData], std: Standardizer, window: int, stride: 
     return np.concatenate(xs), np.concatenate(ys)
 
 
+def training_clips(split: "Fold | TrainingSplit", cfg: ExperimentConfig, window: int):
+    """Training clips (augmented training part, stride ``cfg.stride``) and validation clips (stride half a
+    window) of one split: ``(x_train, y_train, x_val, y_val)``."""
+    xt, yt = _clips(split.train_aug, split.standardizer, window, cfg.stride, cfg.min_clip_length)
+    xv, yv = _clips(split.val, split.standardizer, window, max(window // 2, 1), cfg.min_clip_length)
+    return xt, yt, xv, yv
+
+
 def _predict_sessions(model, std: Standardizer, sessions: list[SessionData], window: int):
     """Per-frame P(Fall Risk) over the valid runs of each session (NaN elsewhere)."""
     out = []
@@ -180,8 +188,7 @@ def _score(sessions: list[SessionData], probs=None, preds=None, monitor: Monitor
 def run_nn_fold(fold: Fold, model_cfg: ModelConfig, cfg: ExperimentConfig, window: int | None = None,
                 progress: bool = True) -> tuple[dict, object]:
     window = cfg.window if window is None else window
-    xt, yt = _clips(fold.train_aug, fold.standardizer, window, cfg.stride, cfg.min_clip_length)
-    xv, yv = _clips(fold.val, fold.standardizer, window, max(window // 2, 1), cfg.min_clip_length)
+    xt, yt, xv, yv = training_clips(fold, cfg, window)
     res = train_model(model_cfg, xt, yt, xv, yv, cfg.train, progress=progress,
                       desc=f"{model_cfg.arch} N={model_cfg.hidden} l={model_cfg.layers} T={window} test={fold.test_subject}")
     probs = _predict_sessions(res.model, fold.standardizer, fold.test, window)

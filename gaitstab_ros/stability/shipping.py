@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from gaitstab_ros.stability.artifact import save_bundle
-from gaitstab_ros.stability.experiments import ARCHITECTURES, CHOSEN, ExperimentConfig, _clips, split_for_training
+from gaitstab_ros.stability.experiments import ARCHITECTURES, CHOSEN, ExperimentConfig, split_for_training, training_clips
 from gaitstab_ros.stability.features import IGNORE_LABEL
 from gaitstab_ros.stability.session_data import SessionData
 from gaitstab_ros.stability.train import train_model
@@ -30,8 +30,7 @@ def train_shipped(sessions: list[SessionData], out: Path, cfg: ExperimentConfig,
                   data_info: dict | None = None) -> dict:
     fold = split_for_training(sessions, cfg, np.random.default_rng(cfg.seed))
     model_cfg = ARCHITECTURES[CHOSEN]
-    xt, yt = _clips(fold.train_aug, fold.standardizer, cfg.window, cfg.stride, cfg.min_clip_length)
-    xv, yv = _clips(fold.val, fold.standardizer, cfg.window, cfg.window // 2, cfg.min_clip_length)
+    xt, yt, xv, yv = training_clips(fold, cfg, cfg.window)
     t0 = time.monotonic()
     res = train_model(model_cfg, xt, yt, xv, yv, cfg.train, progress=progress, desc="train shipped model")
     meta = {

@@ -50,3 +50,18 @@ def test_networks_report_calibration_and_figures_are_written(quick_run):
     assert "reliability" not in doc["tables"]["baselines"]["SVM"]["per_subject"][doc["subjects"][0]]
     for png in ("roc.png", "rel.png"):
         assert (tmp / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_train_rebuilds_a_loadable_bundle(quick_run):
+    from gaitstab_ros.stability.artifact import load_bundle
+
+    tmp, _, _ = quick_run
+    out = tmp / "model"
+    res = subprocess.run([sys.executable, "-m", "gaitstab_ros.cli", "train", "--data", str(tmp / "data"),
+                          "--out", str(out), "--epochs", "1", "--threads", "1"],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    bundle = load_bundle(out / "stability_fc_lstm.json")
+    assert bundle.window == 100 and bundle.meta["training"]["train_clips"] > 0
+    assert bundle.meta["trained_on"]["datasets"][0]["dataset"] == str(tmp / "data")
+    assert (out / "SHA256SUMS").is_file()
