@@ -58,7 +58,10 @@ class EllipsoidBodyModel:
         v = table.get(name)
         return None if v is None else np.array(v, dtype=float)
 
+    def offsets(self, names: tuple[str, ...]) -> np.ndarray:
+        """The offsets (N, 2) [m] of torso keypoints ``names``, in their order."""
+        return np.array([self.offset(n) for n in names], dtype=float).reshape(-1, 2)
+
     def votes(self, points: np.ndarray, names: tuple[str, ...]) -> np.ndarray:
         """CoM votes (N, 2) [m]: each keypoint's planar base_link position (N, 3) moved by its offset."""
-        off = np.array([self.offset(n) for n in names], dtype=float).reshape(-1, 2)
-        return np.asarray(points, dtype=float)[:, :2] + off
+        return np.asarray(points, dtype=float)[:, :2] + self.offsets(names)

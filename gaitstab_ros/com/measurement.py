@@ -85,8 +85,7 @@ class ComMeasurer:
         if layout is None:
             rows = [i for i, n in enumerate(names) if n in TORSO_KEYPOINTS]
             torso = tuple(names[i] for i in rows)
-            offsets = np.array([self._body.offset(n) for n in torso], dtype=float).reshape(-1, 2)
-            layout = _TorsoLayout(np.array(rows, dtype=np.intp), torso, offsets)
+            layout = _TorsoLayout(np.array(rows, dtype=np.intp), torso, self._body.offsets(torso))
             if len(self._layouts) >= self._MAX_LAYOUTS:
                 self._layouts.clear()
             self._layouts[names] = layout
