@@ -26,8 +26,10 @@ DEFAULT_SEED = 0
 SAMPLE_PROFILE = "stumbling"
 SAMPLE_DURATION = 60.0
 SAMPLE_SEED = 3
-# the range of the default dataset's Safe share that tests assert (the paper's data: 73 % Safe)
-SAFE_SHARE_RANGE = (0.60, 0.85)
+# the range of the default dataset's Safe share that tests assert. The paper's data are 73 % Safe; here
+# Fall Risk comes from the profiles' events (trips, lurches, freezes) and is rarer: about 90 % Safe since the
+# walker's variability was calibrated (docs/simulator.md)
+SAFE_SHARE_RANGE = (0.75, 0.95)
 MANIFEST = "manifest.json"
 
 

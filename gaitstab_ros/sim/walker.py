@@ -348,11 +348,42 @@ class _Walker:
         return (pl.x + math.cos(pl.heading) * frac * self.fl + self.lean,
                 pl.y + math.sin(pl.heading) * frac * self.fl)
 
+    def _predict_xcom(self, T: float, hx: float, hy: float, tx: float, ty: float, w: float) -> tuple[float, float]:
+        """XCoM [m, odom] after ``T`` s of single support, the CoP rolling from (hx, hy) to (tx, ty), with the
+        handles' tether acting as in ``step`` (the rollator keeps its speed).
+
+        The swing is planned with this look-ahead while the hands are on the handles: a walker that ignored
+        the tether aimed its steps at where the body would have fallen, not where the arms held it, so
+        after a trip it took 0.9 m lunges, then backward steps, for five or more steps; braced on the
+        handles the recovery takes two or three. Forces the walker cannot foresee (sway, pushes) are not
+        in it.
+        """
+        cx, cy, vx, vy, rx = self.cx, self.cy, self.vx, self.vy, self.rx
+        n = max(int(round(T / DT)), 1)
+        h = T / n
+        ch, sh = math.cosh(w * h), math.sinh(w * h)
+        for k in range(n):
+            u = (k + 0.5) / n
+            px, py = hx + u * (tx - hx), hy + u * (ty - hy)
+            rx += self.rv * h
+            dx, dy = cx - (rx + self.com_rel + self.tether_offset), cy - self.ry
+            fx = fy = 0.0
+            if abs(dx) > TETHER_SLACK:
+                fx = -TETHER_STIFFNESS * (dx - math.copysign(TETHER_SLACK, dx)) - TETHER_DAMPING * (vx - self.rv)
+            if abs(dy) > TETHER_SLACK:
+                fy = -TETHER_STIFFNESS * (dy - math.copysign(TETHER_SLACK, dy)) - TETHER_DAMPING * vy
+            ex, ey = px - fx / (w * w), py - fy / (w * w)
+            ddx, ddy = cx - ex, cy - ey
+            cx, vx = ex + ddx * ch + vx * sh / w, ddx * w * sh + vx * ch
+            cy, vy = ey + ddy * ch + vy * sh / w, ddy * w * sh + vy * ch
+        return cx + vx / w, cy + vy / w
+
     def _plan_swing(self, t: float, v_user: float, freezing: bool, releasing: bool, ax: float, ay: float) -> None:
         """Lift-off of the swing foot: choose where and when it lands (Hof's XCoM foot-placement rule).
 
-        The plan uses the LIPM alone: pushes and sway that come later are corrected by the ankle and by the
-        next step (planning with the accelerations felt at lift-off made the steps needlessly irregular).
+        The plan uses the LIPM and, with the hands on the handles, their tether (``_predict_xcom``): pushes
+        and sway that come later are corrected by the ankle and by the next step (planning with the
+        accelerations felt at lift-off made the steps needlessly irregular).
         """
         p, rng = self.p, self.rng
         w, b0, b1, b_y, _ = self.aims[self.grip]
@@ -373,6 +404,8 @@ class _Walker:
         hx, hy, tx, ty = hx - sx, hy - sy, tx - sx, ty - sy
         xi_x = _xcom_after(self.cx + self.vx / w, hx, tx, T_swing, w)
         xi_y = _xcom_after(self.cy + self.vy / w, hy, ty, T_swing, w)
+        if self.hands_on:  # the arms on the handles brace the body: plan with their pull
+            xi_x, xi_y = self._predict_xcom(T_swing, hx, hy, tx, ty, w)
         s = _SIDE_SIGN[swing]
         h_new = self.heading[swing]
         heel = _COP_HEEL * self.fl * math.cos(h_new) + self.lean - sx

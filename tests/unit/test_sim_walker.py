@@ -95,3 +95,47 @@ def test_a_forward_lean_moves_the_body_not_the_steps(name):
     assert np.mean(L) == pytest.approx(np.mean(L0), abs=0.02)
     assert np.std(L) == pytest.approx(np.std(L0), abs=0.02)
     assert np.all(L > 0.0)  # no backward steps
+
+
+_NO_EVENTS = dict(stumble_rate=0.0, freeze_rate=0.0, release_rate=0.0, lurch_rate=0.0)
+
+
+@pytest.mark.parametrize("name", list(PROFILES))
+def test_gait_between_events_has_clinically_plausible_variability(name):
+    """Between pathological events every profile walks with the variability of real (also impaired) older
+    walkers: step-length CV below 25 %, step-width SD below 6 cm, no step at the walker's length or width
+    limits. (Step noise and trunk sway that the balance corrections amplified into 0.8-0.9 CVs and 18 cm
+    width SDs, with clipped steps, made the pathological cohort walk in a way no clinician records.)"""
+    import dataclasses
+
+    subj = make_subject("p", name)
+    subj = dataclasses.replace(subj, profile=dataclasses.replace(subj.profile, **_NO_EVENTS))
+    _, L, W = _steps(simulate_walk(subj, 30.0, np.random.default_rng(5)))
+    assert np.std(L) / np.mean(L) < 0.25
+    assert np.std(W) < 0.06
+    assert np.all(L > 0.05) and np.all(L < 0.95 * subj.body.leg_length)
+    assert np.all(W < 0.45)
+
+
+@pytest.mark.parametrize("name", ["stumbling", "forward_lean"])
+def test_a_trip_is_recovered_in_a_few_steps_without_stepping_back(name):
+    """A trip with the hands on the handles: the arms brace the body, the walker plans its recovery steps
+    with that pull, and the gait is regular again within eight steps, with no step more than 15 cm back
+    (planned without the pull, the recovery overshot into 0.16-0.3 m backward steps)."""
+    import dataclasses
+
+    subj = make_subject("p", name)
+    quiet = dataclasses.replace(subj.profile, **_NO_EVENTS, cv_step_length=0.0, cv_step_time=0.0,
+                                sd_step_width=0.0, sway_force=0.0, ap_force=0.0)
+    steady = simulate_walk(dataclasses.replace(subj, profile=quiet), 20.0, np.random.default_rng(0))
+    _, L0, _ = _steps(steady)
+    tripped = dataclasses.replace(subj, profile=dataclasses.replace(quiet, stumble_rate=3.0))
+    rng = np.random.default_rng(1)
+    traj = simulate_walk(tripped, 20.0, rng)
+    trips = np.flatnonzero(np.diff((traj.events & 1).astype(int)) > 0)
+    assert len(trips) >= 1
+    t_trip = traj.t[trips[0] + 1]
+    st = sorted((p.t_on, p.x) for side in (0, 1) for p in traj.placements[side] if p.t_on > t_trip)
+    L = np.diff(np.array(st)[:, 1])
+    assert np.all(L[:12] > -0.15), L[:12]                          # no real step backwards
+    assert np.all(np.abs(L[8:12] - np.median(L0)) < 0.1), L[:12]  # regular again after eight steps
