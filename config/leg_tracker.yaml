@@ -38,8 +38,8 @@
     leg_width_max: 0.2
     # widest segment taken for two legs seen as one blob [m] (0.01..3)
     blob_width_max: 0.42
-    # leg radius at laser height; the centre lies this far behind the visible surface (used as pi/4 of it behind the points' centroid) [m] (0..0.3)
-    leg_radius: 0.055
+    # effective leg radius at laser height: a leg's centre is placed pi/4 of it behind the centroid of its returns (an ideal circle seen whole from the front; shanks of 5.6-7.1 cm radius, elongated by their tilt and seen without their grazing edges, need 0.075 on the simulated tuning seeds) [m] (0..0.3)
+    leg_radius: 0.075
     # largest RMS distance of a segment's points from its fitted circle for it to be a leg candidate [m] (0..1)
     max_fit_residual: 0.03
     # largest radius of the circle fitted to a leg's returns (bigger round things such as pillars are not legs) [m] (0.01..1)
@@ -81,7 +81,7 @@
     # the left leg never takes a detection more than this to the right of the right leg's (legs pass front to back, not sideways); large values switch the rule off [m] (0..10)
     lateral_order_margin: 0.05
     # row-major 4x4 Markov matrix over the gait phases (LDS, LS/RSw, RDS, RS/LSw) for one step of transition_dt; rows sum to 1 (0..1)
-    transition_matrix: [0.8, 0.18, 0.0, 0.02, 0.0, 0.9, 0.09, 0.01, 0.02, 0.0, 0.8, 0.18, 0.09, 0.01, 0.0, 0.9]
+    transition_matrix: [0.6, 0.38, 0.0, 0.02, 0.0, 0.9, 0.09, 0.01, 0.02, 0.0, 0.6, 0.38, 0.09, 0.01, 0.0, 0.9]
     # scan period for which transition_matrix is written; other periods rescale the probability of staying in a phase [s] (0.001..1)
     transition_dt: 0.04
     # a double support is named after the leading foot: the left leg this far ahead of the right makes LDS 73% likely against RDS (logistic); 0 leaves it to the phase order [m] (0..10)

@@ -20,11 +20,14 @@ from gaitstab_ros.params import ParameterError, ParamSpec, load_params_file, val
 NODE_NAME = "leg_tracker"
 
 # Row-major 4x4 Markov matrix over GaitPhase (0 LDS, 1 LS/RSw, 2 RDS, 3 RS/LSw) for one step of
-# ``transition_dt``; the cycle is 0 -> 1 -> 2 -> 3 -> 0. Dwell times at 25 Hz: DS ~0.2 s, single support ~0.4 s.
+# ``transition_dt``; the cycle is 0 -> 1 -> 2 -> 3 -> 0. Prior dwell times at 25 Hz: DS ~0.1 s, single support
+# ~0.4 s. The true double supports last ~0.2 s, but both legs slow down at their ends, so the likelihoods
+# stretch a DS over the neighbouring frames; the shorter prior balances that (tuned on simulated seeds
+# 101-102: phase accuracy 83.9 % with a 0.2 s prior, 85.4 % with this one).
 _DEFAULT_TRANSITIONS = [
-    0.80, 0.18, 0.00, 0.02,
+    0.60, 0.38, 0.00, 0.02,
     0.00, 0.90, 0.09, 0.01,
-    0.02, 0.00, 0.80, 0.18,
+    0.02, 0.00, 0.60, 0.38,
     0.09, 0.01, 0.00, 0.90,
 ]
 
@@ -59,8 +62,10 @@ PARAMS: list[ParamSpec] = [
               "split in two (both legs seen as one blob)", minimum=0.01, maximum=2.0, unit="m"),
     ParamSpec("blob_width_max", 0.42, "widest segment taken for two legs seen as one blob",
               minimum=0.01, maximum=3.0, unit="m"),
-    ParamSpec("leg_radius", 0.055, "leg radius at laser height; the centre lies this far behind the visible "
-              "surface (used as pi/4 of it behind the points' centroid)", minimum=0.0, maximum=0.3, unit="m"),
+    ParamSpec("leg_radius", 0.075, "effective leg radius at laser height: a leg's centre is placed pi/4 of it "
+              "behind the centroid of its returns (an ideal circle seen whole from the front; shanks of 5.6-7.1 cm "
+              "radius, elongated by their tilt and seen without their grazing edges, need 0.075 on the simulated "
+              "tuning seeds)", minimum=0.0, maximum=0.3, unit="m"),
     ParamSpec("max_fit_residual", 0.03, "largest RMS distance of a segment's points from its fitted circle for it "
               "to be a leg candidate", minimum=0.0, maximum=1.0, unit="m"),
     ParamSpec("max_leg_radius", 0.12, "largest radius of the circle fitted to a leg's returns (bigger round things "

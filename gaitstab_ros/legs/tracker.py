@@ -68,6 +68,7 @@ class LegTracker:
         self.speeds = GaitSpeedEstimator(config.speed_tau, config.swing_speed_init, config.swing_speed_min)
         self.resets: Counter[str] = Counter()  # why tracks restarted, for evaluation and diagnostics
         self.reacquired = 0  # legs restarted on a detection beside the other leg
+        self.swaps_repaired = 0  # both legs restarted because one track had taken the other leg
         self.last_detections: Detections | None = None
         self._clear()
 
@@ -155,6 +156,7 @@ class LegTracker:
         leg half explains, it will catch up with by itself), within
         ``min_leg_separation``..``max_leg_separation`` of the other leg and not on its far side (the left one
         keeps y >= the right one's y - ``lateral_order_margin``). The one nearest the lost leg's prediction wins.
+        With candidates only on the far side, the other track may be on the wrong leg (``_repair_swap``).
         """
         cfg = self.config
         mean, _ = self.filter.position_moments()
@@ -168,6 +170,8 @@ class LegTracker:
             ok = ((beta[:, 1:].sum(axis=0) <= 0.1) & (sep <= cfg.max_leg_separation) & (sep >= cfg.min_leg_separation)
                   & (side * (det.positions[:, 1] - mean[other, 1]) >= -cfg.lateral_order_margin))
             if not ok.any():
+                if self._repair_swap(det, beta, leg):
+                    visible[:] = True
                 continue
             dist = np.where(ok, np.hypot(*(det.positions - mean[leg]).T), np.inf)
             m = int(np.argmin(dist))
@@ -180,6 +184,35 @@ class LegTracker:
             self.reacquired += 1
             visible[leg] = True
         return visible
+
+    def _repair_swap(self, det: Detections, beta: np.ndarray, leg: int) -> bool:
+        """Undo a track that took the other leg's detection; True if both legs restarted.
+
+        Called when the lost ``leg`` has no candidate on its own side: if an unclaimed detection lies on the
+        far side of the other, visible, track, within a leg pair's separation of that track's detection, the
+        visible track sits on the lost leg (it took its detection while its own leg was hidden, as in a
+        cross-over step) and the unclaimed detection is its own leg. Both legs restart on that pair, in
+        lateral order, the lost leg with the other track's velocity; the gait-phase probabilities are kept.
+        (Before, the lost track coasted for ``max_coast_time`` while the other track followed the wrong leg.)
+        """
+        cfg = self.config
+        other = 1 - leg
+        side = 1.0 if leg == 0 else -1.0
+        taken = int(np.argmax(beta[other, 1:]))  # the visible track's detection
+        p_taken = det.positions[taken]
+        sep = np.hypot(*(det.positions - p_taken).T)
+        far = ((beta[:, 1:].sum(axis=0) <= 0.1) & (sep <= cfg.max_leg_separation) & (sep >= cfg.min_leg_separation)
+               & (side * (det.positions[:, 1] - p_taken[1]) < -cfg.lateral_order_margin))
+        if not far.any():
+            return False
+        m = int(np.argmin(np.where(far, sep, np.inf)))
+        vel = self.filter.moments()[0][other, 2:]
+        self.filter.reseed_leg(leg, p_taken, vel)
+        self.filter.reseed_leg(other, det.positions[m], np.asarray(self.speeds.ground_velocity, float))
+        self.speeds.forget_positions()
+        self.unseen[:] = 0.0
+        self.swaps_repaired += 1
+        return True
 
     def _loss_reason(self) -> str:
         cfg = self.config

@@ -52,6 +52,12 @@ TETHER_SLACK = 0.25
 TETHER_STIFFNESS = 40.0
 TETHER_DAMPING = 6.0
 
+# The user keeps to the middle of the corridor (odom y = 0): each lateral foot-placement aim moves by this
+# share of the feet's lateral offset from it, at most LANE_MAX_SHIFT [m]. Without it the lateral position was
+# a random walk and the rollator strayed up to 0.95 m from the middle, through pillars and into the walls.
+LANE_GAIN = 0.1
+LANE_MAX_SHIFT = 0.03
+
 # Without the handles, beyond this CoM-CoP distance [m] the user grabs them again
 GRAB_DISTANCE = 0.45
 # A freeze ends when the CoM is this far [m] ahead of the leading foot
@@ -415,7 +421,9 @@ class _Walker:
         # it the whole orbit, so the aim moves with it
         b_x = b0 + b1 * L_want + self.lean
         rule_L = _place_foot(xi_x, tx, b_x, heel, D, w) - stance_pl.x
-        b_lat = s * b_y
+        # keep to the lane: steer by where the feet are (the CoM sways from side to side within each step)
+        lane = 0.5 * (stance_pl.y + self.placements[swing][-1].y)
+        b_lat = s * b_y - min(max(LANE_GAIN * lane, -LANE_MAX_SHIFT), LANE_MAX_SHIFT)
         rule_W = s * (_place_foot(xi_y, ty, b_lat, heel_y, D, w) - stance_pl.y)
         L = L_want + p.placement_gain * (rule_L - L_want) + self.L_nom * p.cv_step_length * rng.standard_normal()
         W = self.W_nom + p.placement_gain * (rule_W - self.W_nom) + p.sd_step_width * rng.standard_normal()

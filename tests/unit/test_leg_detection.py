@@ -16,7 +16,9 @@ REAL = Path(__file__).resolve().parents[3] / "shared" / "data" / "real"
 POSITIVE = REAL / "leg_tracker_positive_1_extracted.bag"
 STATIONARY = REAL / "leg_tracker_demo_stationary.bag"
 
-CFG = LegTrackerConfig.default()
+# ideal circles of radius 0.055 m: the centre lies pi/4 of that behind the centroid of their returns (the
+# shipped effective leg_radius is larger: it is calibrated on the simulator's tilted, elliptical shank sections)
+CFG = LegTrackerConfig.default(leg_radius=0.055)
 
 
 @pytest.fixture

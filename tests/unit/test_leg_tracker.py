@@ -207,3 +207,32 @@ def test_simulated_walk_phases_follow_the_cycle(tmp_path):
     assert len(steps) > 20 and np.mean(steps == 1) >= 0.9
     assert np.mean(est.phase[settled] == run.truth.phase[settled]) > 0.8
     assert s["rmse_m"] < 0.03 and s["swap_fraction"] < 0.01 and s["lost_fraction"] < 0.02
+
+
+def test_a_track_on_the_wrong_leg_is_repaired_when_its_own_leg_reappears():
+    """The left track took the right leg's detection while the left leg was hidden (a cross-over step) and
+    the right track coasts elsewhere. When the left leg is seen again beyond the left track, on its left,
+    both legs restart on that pair in lateral order (before, the right track coasted for max_coast_time)."""
+    tr = LegTracker(CFG, np.random.default_rng(0))
+    left, right = np.array([-0.70, 0.12]), np.array([-0.70, -0.08])
+    e = tr.step(raycast_circles(np.stack([left, right]), 0.055, stamp=1.0, n_beams=720, **LASER))
+    assert e.status == TrackStatus.TRACKING
+    # the swapped state: the left track on the right leg, the right track off at a ghost position
+    tr.filter.reseed_leg(0, right, np.zeros(2))
+    tr.filter.reseed_leg(1, np.array([-0.40, -0.25]), np.zeros(2))
+    e = tr.step(raycast_circles(np.stack([left, right]), 0.055, stamp=1.04, n_beams=720, **LASER))
+    assert tr.swaps_repaired == 1
+    assert e.status == TrackStatus.TRACKING
+    assert np.hypot(*(e.left.position - left)) < 0.03 and np.hypot(*(e.right.position - right)) < 0.03
+
+
+def test_no_repair_when_the_unclaimed_detection_is_on_the_lost_legs_own_side():
+    """A hidden right leg and an unclaimed detection to the right of the left track: that is the ordinary
+    reacquisition (the right leg restarts there), not a swap."""
+    tr = LegTracker(CFG, np.random.default_rng(0))
+    left, right = np.array([-0.70, 0.12]), np.array([-0.70, -0.08])
+    tr.step(raycast_circles(np.stack([left, right]), 0.055, stamp=1.0, n_beams=720, **LASER))
+    tr.filter.reseed_leg(1, np.array([-0.40, -0.30]), np.zeros(2))
+    e = tr.step(raycast_circles(np.stack([left, right]), 0.055, stamp=1.04, n_beams=720, **LASER))
+    assert tr.swaps_repaired == 0
+    assert np.hypot(*(e.left.position - left)) < 0.03 and np.hypot(*(e.right.position - right)) < 0.03

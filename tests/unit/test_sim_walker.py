@@ -139,3 +139,18 @@ def test_a_trip_is_recovered_in_a_few_steps_without_stepping_back(name):
     L = np.diff(np.array(st)[:, 1])
     assert np.all(L[:12] > -0.15), L[:12]                          # no real step backwards
     assert np.all(np.abs(L[8:12] - np.median(L0)) < 0.1), L[:12]  # regular again after eight steps
+
+
+def test_the_rollator_keeps_to_the_corridor():
+    """The user steers along the middle of the corridor: over the default cohort the rollator (about 0.6 m
+    wide) stays clear of the pillars along the walls (their inner edges are at least 0.75 m from the middle).
+    A lateral random walk once took it 0.95 m off the middle, through a pillar next to the laser."""
+    from gaitstab_ros.sim.profiles import default_cohort
+
+    worst = 0.0
+    for base in (0, 101):
+        for i, subj in enumerate(default_cohort()):
+            rng = np.random.default_rng(np.random.SeedSequence(subject_seed(base, i)).spawn(4)[0])
+            traj = simulate_walk(subj, 62.0, rng)
+            worst = max(worst, float(np.max(np.abs(traj.rollator[:, 1]))))
+    assert worst < 0.45
