@@ -24,13 +24,35 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--contract", type=Path, default=None, help="replay contract (default config/replay.yaml)")
 
 
+def simulator_fingerprint() -> str:
+    """SHA-256 over the simulator's sources (``gaitstab_ros/sim``): a cached bag made by other code is stale."""
+    import hashlib
+
+    sim = Path(__file__).resolve().parents[1] / "sim"
+    h = hashlib.sha256()
+    for f in sorted(sim.glob("*.py")):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
 def sample_bag(folder: Path) -> Path:
+    """The sample walk under ``folder``, made (again) unless a bag made by this simulator is there."""
+    import shutil
+
     from gaitstab_ros.sim.dataset import make_sample_bag
 
     path = folder / "sample_walk"
-    if not (path / "metadata.yaml").is_file():
-        print(f"making the sample walk (deterministic simulation) at {path} ...", flush=True)
-        make_sample_bag(path)
+    stamp = path / "simulator.sha256"
+    fingerprint = simulator_fingerprint()
+    if (path / "metadata.yaml").is_file() and stamp.is_file() and stamp.read_text().strip() == fingerprint:
+        return path
+    if path.exists():
+        print(f"the sample walk at {path} was made by another simulator version: making it again", flush=True)
+        shutil.rmtree(path)
+    print(f"making the sample walk (deterministic simulation) at {path} ...", flush=True)
+    make_sample_bag(path)
+    stamp.write_text(fingerprint + "\n")
     return path
 
 
