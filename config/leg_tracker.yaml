@@ -45,7 +45,7 @@
     # largest radius of the circle fitted to a leg's returns (bigger round things such as pillars are not legs) [m] (0.01..1)
     max_leg_radius: 0.12
     # particles per leg and per gait-phase mode (4 modes, 2 legs) (8..10000)
-    particles_per_mode: 64
+    particles_per_mode: 128
     # position spread of particles at (re)initialisation [m] (0..1)
     init_position_std: 0.03
     # velocity spread of particles at (re)initialisation [m/s] (0..5)

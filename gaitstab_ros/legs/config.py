@@ -71,7 +71,7 @@ PARAMS: list[ParamSpec] = [
     ParamSpec("max_leg_radius", 0.12, "largest radius of the circle fitted to a leg's returns (bigger round things "
               "such as pillars are not legs)", minimum=0.01, maximum=1.0, unit="m"),
     # --- tracking: particles and motion models -----------------------------------------------------------
-    ParamSpec("particles_per_mode", 64, "particles per leg and per gait-phase mode (4 modes, 2 legs)",
+    ParamSpec("particles_per_mode", 128, "particles per leg and per gait-phase mode (4 modes, 2 legs)",
               minimum=8, maximum=10000),
     ParamSpec("init_position_std", 0.03, "position spread of particles at (re)initialisation",
               minimum=0.0, maximum=1.0, unit="m"),
