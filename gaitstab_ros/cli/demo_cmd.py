@@ -24,23 +24,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--contract", type=Path, default=None, help="replay contract (default config/replay.yaml)")
 
 
-def simulator_fingerprint() -> str:
-    """SHA-256 over the simulator's sources (``gaitstab_ros/sim``): a cached bag made by other code is stale."""
-    import hashlib
-
-    sim = Path(__file__).resolve().parents[1] / "sim"
-    h = hashlib.sha256()
-    for f in sorted(sim.glob("*.py")):
-        h.update(f.name.encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()
-
-
 def sample_bag(folder: Path) -> Path:
     """The sample walk under ``folder``, made (again) unless a bag made by this simulator is there."""
     import shutil
 
     from gaitstab_ros.sim.dataset import make_sample_bag
+    from gaitstab_ros.sim.fingerprint import simulator_fingerprint
 
     path = folder / "sample_walk"
     stamp = path / "simulator.sha256"

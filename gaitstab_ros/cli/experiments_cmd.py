@@ -24,13 +24,37 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--threads", type=int, default=2, help="torch threads for training (default 2)")
 
 
-def ensure_dataset(path: Path, seed: int = 0) -> None:
-    """Simulate the default five-subject cohort with ``seed`` into ``path`` unless a dataset is there."""
-    if (path / "manifest.json").is_file():
-        return
-    from gaitstab_ros.sim.dataset import default_dataset
+def ensure_dataset(path: Path, seed: int = 0, remake_stale: bool = False) -> None:
+    """Simulate the default five-subject cohort with ``seed`` into ``path`` unless a dataset is there.
 
-    print(f"no dataset at {path}: simulating the default benchmark (five subjects, seed {seed}) ...", flush=True)
+    A dataset whose manifest names another simulator version (``simulator_sha256``) is stale: with
+    ``remake_stale`` (the folders this project manages) it is simulated again, otherwise a warning says so.
+    """
+    import json
+    import shutil
+    import sys
+
+    from gaitstab_ros.sim.dataset import default_dataset
+    from gaitstab_ros.sim.fingerprint import simulator_fingerprint
+
+    manifest = path / "manifest.json"
+    if manifest.is_file():
+        try:
+            made_by = json.loads(manifest.read_text()).get("simulator_sha256")
+        except (ValueError, OSError):
+            made_by = None
+        if made_by == simulator_fingerprint():
+            return
+        if not remake_stale:
+            print(f"warning: {path} was made by another version of the simulator (or one that did not record it): "
+                  "its walks and labels may not follow from this code; simulate it again for current results",
+                  file=sys.stderr, flush=True)
+            return
+        print(f"{path} was made by another version of the simulator: simulating it again (seed {seed}) ...",
+              flush=True)
+        shutil.rmtree(path)
+    else:
+        print(f"no dataset at {path}: simulating the default benchmark (five subjects, seed {seed}) ...", flush=True)
     default_dataset(path, seed=seed)
 
 
@@ -44,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
                                                per_subject_table, reliability_figure, roc_figure)
     from gaitstab_ros.stability.train import TrainConfig
 
-    ensure_dataset(args.data)
+    ensure_dataset(args.data, remake_stale=args.data == Path("data/default"))
     try:
         sessions = load_dataset(args.data)
     except (FileNotFoundError, ValueError) as exc:

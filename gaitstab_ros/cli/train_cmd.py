@@ -43,7 +43,11 @@ def run(args: argparse.Namespace) -> int:
     if folders is None:
         folders = [default_folder(seed) for seed in DEFAULT_SEEDS]
         for seed, folder in zip(DEFAULT_SEEDS, folders):
-            ensure_dataset(folder, seed)
+            ensure_dataset(folder, seed, remake_stale=True)
+    else:
+        for folder in folders:
+            if (folder / "manifest.json").is_file():
+                ensure_dataset(folder, remake_stale=False)  # warns if another simulator made it
     sessions, info = [], {"datasets": []}
     for folder in folders:
         try:
@@ -52,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
         except (FileNotFoundError, ValueError, OSError) as exc:
             raise CliError(f"{folder}: {exc}") from None
         info["datasets"].append({"dataset": str(folder), "generator": manifest.get("generator"),
+                                 "simulator_sha256": manifest.get("simulator_sha256"),
                                  "seed": manifest.get("seed"), "totals": manifest.get("totals")})
     base = ExperimentConfig()
     epochs = args.epochs if args.epochs is not None else base.train.epochs

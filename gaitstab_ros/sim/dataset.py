@@ -86,8 +86,11 @@ def make_manifest(sessions: Sequence[SessionSummary], seed: int, setup: SensorSe
         d = s.as_dict()
         d["table2_com_rmse"] = table2_rmse(s.subject["subject_id"]) if s.subject["profile"] != HEALTHY else None
         subjects.append(d)
+    from gaitstab_ros.sim.fingerprint import simulator_fingerprint
+
     return {
         "generator": "gaitstab simulate",
+        "simulator_sha256": simulator_fingerprint(),
         "seed": int(seed),
         "subjects": subjects,
         "totals": {
