@@ -40,6 +40,10 @@
     blob_width_max: 0.42
     # effective leg radius at laser height: a leg's centre is placed pi/4 of it behind the centroid of its returns (an ideal circle seen whole from the front; shanks of 5.6-7.1 cm radius, elongated by their tilt and seen without their grazing edges, need 0.075 on the simulated tuning seeds) [m] (0..0.3)
     leg_radius: 0.075
+    # a leg's centre is placed this share of the median width of the last width_window single-leg segments behind the centroid of its returns (it scales with the person's legs: 0.50-0.52 for every subject of the simulated tuning seeds); 0 uses pi/4 leg_radius (0..2)
+    centre_depth_per_width: 0.51
+    # single-leg segments whose median width sets the centre's depth (1..100000)
+    width_window: 200
     # largest RMS distance of a segment's points from its fitted circle for it to be a leg candidate [m] (0..1)
     max_fit_residual: 0.03
     # largest radius of the circle fitted to a leg's returns (bigger round things such as pillars are not legs) [m] (0.01..1)
@@ -99,6 +103,6 @@
     # closer than this the two tracks have merged onto one leg (restart) [m] (0..1)
     min_leg_separation: 0.04
     # two detections farther apart than this are not one person's legs [m] (0.05..5)
-    max_leg_separation: 0.6
+    max_leg_separation: 0.8
     # a gap between scans longer than this restarts the tracks [s] (0.01..3600)
     max_time_gap: 1.0

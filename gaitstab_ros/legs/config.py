@@ -66,6 +66,12 @@ PARAMS: list[ParamSpec] = [
               "behind the centroid of its returns (an ideal circle seen whole from the front; shanks of 5.6-7.1 cm "
               "radius, elongated by their tilt and seen without their grazing edges, need 0.075 on the simulated "
               "tuning seeds)", minimum=0.0, maximum=0.3, unit="m"),
+    ParamSpec("centre_depth_per_width", 0.51, "a leg's centre is placed this share of the median width of the last "
+              "width_window single-leg segments behind the centroid of its returns (it scales with the person's "
+              "legs: 0.50-0.52 for every subject of the simulated tuning seeds); 0 uses pi/4 leg_radius",
+              minimum=0.0, maximum=2.0),
+    ParamSpec("width_window", 200, "single-leg segments whose median width sets the centre's depth", minimum=1,
+              maximum=100000),
     ParamSpec("max_fit_residual", 0.03, "largest RMS distance of a segment's points from its fitted circle for it "
               "to be a leg candidate", minimum=0.0, maximum=1.0, unit="m"),
     ParamSpec("max_leg_radius", 0.12, "largest radius of the circle fitted to a leg's returns (bigger round things "
@@ -130,7 +136,7 @@ PARAMS: list[ParamSpec] = [
               maximum=10.0, unit="m"),
     ParamSpec("min_leg_separation", 0.04, "closer than this the two tracks have merged onto one leg (restart)",
               minimum=0.0, maximum=1.0, unit="m"),
-    ParamSpec("max_leg_separation", 0.6, "two detections farther apart than this are not one person's legs",
+    ParamSpec("max_leg_separation", 0.8, "two detections farther apart than this are not one person's legs",
               minimum=0.05, maximum=5.0, unit="m"),
     ParamSpec("max_time_gap", 1.0, "a gap between scans longer than this restarts the tracks", minimum=0.01,
               maximum=3600.0, unit="s"),
@@ -160,6 +166,8 @@ class LegTrackerConfig:
     leg_width_max: float
     blob_width_max: float
     leg_radius: float
+    centre_depth_per_width: float
+    width_window: int
     max_fit_residual: float
     max_leg_radius: float
     particles_per_mode: int

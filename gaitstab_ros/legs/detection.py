@@ -12,8 +12,10 @@ negative x); the laser's pose in ``base_link`` comes from the config. Steps:
    the rest segmented again (``wall_tolerance``).
 4. **Candidates**: per segment the number of points, the width (first to last point), an algebraic circle
    fit (centre, radius and RMS residual: the measure of fit). A segment of ``leg_width_min..leg_width_max``
-   with a good fit (residual <= ``max_fit_residual``, radius <= ``max_leg_radius``) is one leg, its centre placed ``pi/4 * leg_radius`` behind the points' centroid along the
-   ray (the centroid of a visible half circle). A wider segment up to ``blob_width_max`` is two legs seen as
+   with a good fit (residual <= ``max_fit_residual``, radius <= ``max_leg_radius``) is one leg, its centre placed
+   behind the points' centroid along the ray: ``centre_depth_per_width`` times the median width of the last
+   ``width_window`` single-leg segments (the person's legs: the detector keeps that history), or, until
+   there are enough of them or with the ratio 0, ``pi/4 * leg_radius`` (the centroid of a visible half circle). A wider segment up to ``blob_width_max`` is two legs seen as
    one blob (they touch while passing each other): it is split at its deepest point and, if both halves
    are good leg arcs by the same fit test, gives two candidates flagged ``merged`` (less certain positions).
 
@@ -33,6 +35,7 @@ from gaitstab_ros.types import LaserScanData
 
 _WALL_RUN = 1.25  # a straight run longer than this many leg_width_max is a wall
 _CENTROID_DEPTH = math.pi / 4.0  # centroid of a half circle sampled uniformly across its width, in radii
+_MIN_WIDTHS = 20  # single-leg segments before their median width sets the centroid depth
 
 
 @dataclass(frozen=True)
@@ -99,6 +102,27 @@ class LegDetector:
         self._ignore = config.ignore  # (K, 3) self-filter circles in base_link
         self._geometry: tuple | None = None
         self._dirs: np.ndarray | None = None  # (n, 2) unit beam directions in base_link
+        self._widths = np.zeros(max(config.width_window, 1))  # ring of recent single-leg widths [m]
+        self._n_widths = 0
+
+    def reset(self) -> None:
+        """Forget the widths of the legs seen so far (another person, another recording)."""
+        self._n_widths = 0
+
+    @property
+    def centroid_depth(self) -> float:
+        """How far behind the centroid of its returns a leg's axis is placed now [m]."""
+        cfg = self.config
+        n = min(self._n_widths, len(self._widths))
+        if cfg.centre_depth_per_width > 0 and n >= _MIN_WIDTHS:
+            return cfg.centre_depth_per_width * float(np.median(self._widths[:n]))
+        return _CENTROID_DEPTH * cfg.leg_radius
+
+    def _remember_widths(self, widths: np.ndarray) -> None:
+        size = len(self._widths)
+        for w in widths[-size:]:
+            self._widths[self._n_widths % size] = w
+            self._n_widths += 1
 
     @property
     def laser_origin(self) -> np.ndarray:
@@ -161,7 +185,9 @@ class LegDetector:
                   & (resid <= cfg.max_fit_residual) & (radius <= cfg.max_leg_radius))
         blob = (widths > cfg.leg_width_max) & (widths <= cfg.blob_width_max) & (counts >= 2 * cfg.min_points)
 
-        pos = [self._centre_from_centroid(centroid[single])]
+        depth = self.centroid_depth  # from the widths before this scan's
+        self._remember_widths(widths[single])
+        pos = [self._centre_from_centroid(centroid[single], depth)]
         wid, npt, res, mer = [widths[single]], [counts[single]], [resid[single]], [np.zeros(single.sum(), bool)]
         for k in np.flatnonzero(blob):
             halves = split_blob(pts[starts[k]:starts[k] + counts[k]], self._origin)
@@ -173,7 +199,7 @@ class LegDetector:
             if (h_radius > cfg.max_leg_radius).any() or (h_resid > cfg.max_fit_residual).any():
                 continue  # one big round thing (a pillar), or no two leg arcs
             for half in halves:
-                pos.append(self._centre_from_centroid(half.mean(axis=0, keepdims=True)))
+                pos.append(self._centre_from_centroid(half.mean(axis=0, keepdims=True), depth))
                 wid.append(np.array([np.hypot(*(half[-1] - half[0]))]))
                 npt.append(np.array([len(half)]))
                 res.append(np.array([resid[k]]))
@@ -214,11 +240,11 @@ class LegDetector:
         starts, counts = segment(pts, cfg.jump_distance)
         return pts, starts, counts
 
-    def _centre_from_centroid(self, centroid: np.ndarray) -> np.ndarray:
-        """Move centroids (K, 2) ``pi/4 * leg_radius`` away from the laser: the leg's axis, not its surface."""
+    def _centre_from_centroid(self, centroid: np.ndarray, depth: float) -> np.ndarray:
+        """Move centroids (K, 2) ``depth`` [m] away from the laser: the leg's axis, not its surface."""
         ray = centroid - self._origin
         norm = np.maximum(np.hypot(ray[:, 0], ray[:, 1]), 1e-9)
-        return centroid + ray / norm[:, None] * (_CENTROID_DEPTH * self.config.leg_radius)
+        return centroid + ray / norm[:, None] * depth
 
 
 def segment(pts: np.ndarray, jump: float) -> tuple[np.ndarray, np.ndarray]:

@@ -80,10 +80,13 @@ class LegTracker:
         if hasattr(self, "speeds"):
             self.speeds.reset()
 
-    def reset(self, reason: str = "requested") -> None:
-        """Forget the tracks (the next scan with a leg pair starts new ones)."""
+    def reset(self, reason: str = "requested", forget_legs: bool = True) -> None:
+        """Forget the tracks (the next scan with a leg pair starts new ones) and, with ``forget_legs``, the
+        detector's history of leg widths (kept when a track is lost: it is still the same person)."""
         if self.initialised:
             self.resets[reason] += 1
+        if forget_legs:
+            self.detector.reset()
         self._clear()
 
     # -- one scan --------------------------------------------------------------------------------------------
@@ -125,7 +128,7 @@ class LegTracker:
         if not reason and (self.unseen >= max(self.config.reacquire_after, 1e-9)).all() and self._pair(det):
             reason = "both legs missed"  # neither track explains what is seen, and a new pair is there
         if reason:
-            self.reset(reason)
+            self.reset(reason, forget_legs=False)
             return self._start(det)
         return self._estimate(stamp, visible)
 

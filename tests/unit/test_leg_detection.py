@@ -188,3 +188,23 @@ def test_real_room_scans_give_candidates_and_survive_damage():
         r[rng.random(len(r)) < 0.3] = np.nan  # heavy dropouts still give a valid (possibly smaller) result
         assert det.detect(replace(scan, ranges=r)).valid
     assert n > 0
+
+
+def test_the_centre_depth_follows_the_persons_leg_width():
+    """With ``centre_depth_per_width`` the axis is placed that share of the recent median single-leg width
+    behind the centroid: wider legs, deeper centres; before 20 segments (and after reset) pi/4 leg_radius."""
+    cfg = LegTrackerConfig.default(centre_depth_per_width=0.5, width_window=50)
+    depths = {}
+    for r in (0.05, 0.07):
+        det = LegDetector(cfg)
+        assert det.centroid_depth == pytest.approx(np.pi / 4 * cfg.leg_radius)
+        rng = np.random.default_rng(1)
+        for k in range(15):
+            d = det.detect(_scan([[-0.55, 0.12], [-0.6, -0.1]], radius=r, noise_std=0.003, rng=rng, stamp=0.1 * k))
+            assert len(d) == 2
+        widths = d.widths
+        depths[r] = det.centroid_depth
+        assert depths[r] == pytest.approx(0.5 * np.median(widths), rel=0.1)
+        det.reset()
+        assert det.centroid_depth == pytest.approx(np.pi / 4 * cfg.leg_radius)
+    assert depths[0.07] > depths[0.05] + 0.01
