@@ -14,17 +14,14 @@ import numpy as np
 from builtin_interfaces.msg import Time
 
 from gaitstab_msgs.msg import GaitState, LegState
+from gaitstab_ros.legs.bagdata import scan_from_msg
 from gaitstab_ros.legs.estimate import GaitEstimate, LegEstimate, TrackStatus
-from gaitstab_ros.types import GaitPhase, LaserScanData
+from gaitstab_ros.stamps import stamp_seconds
+from gaitstab_ros.types import GaitPhase
 
 # ==========================================================================================================
 # builtin_interfaces/Time
 # ==========================================================================================================
-
-
-def stamp_seconds(stamp: Any) -> float:
-    """``builtin_interfaces/Time`` -> seconds (float)."""
-    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
 
 
 def stamp_to_msg(seconds: float) -> Time:
@@ -39,12 +36,8 @@ def stamp_to_msg(seconds: float) -> Time:
 # ==========================================================================================================
 
 
-def laser_scan_from_msg(msg: Any) -> LaserScanData:
-    """A LaserScan as :class:`LaserScanData` (ranges as float32, dropouts left in for the detector)."""
-    return LaserScanData(stamp=stamp_seconds(msg.header.stamp), angle_min=float(msg.angle_min),
-                         angle_max=float(msg.angle_max), angle_increment=float(msg.angle_increment),
-                         range_min=float(msg.range_min), range_max=float(msg.range_max),
-                         ranges=np.asarray(msg.ranges, dtype=np.float32), frame_id=str(msg.header.frame_id))
+# the core's conversion, shared with the offline tools (duck-typed: rclpy and rosbags messages alike)
+laser_scan_from_msg = scan_from_msg
 
 
 # ==========================================================================================================

@@ -15,14 +15,10 @@ import numpy as np
 
 from gaitstab_ros.com.depth import depth_to_metres
 from gaitstab_ros.com.types import CameraIntrinsics, DepthFrame, KeypointFrame
+from gaitstab_ros.stamps import stamp_ns  # noqa: F401  (re-exported: the CoM converters' stamp)
 
 _DEPTH_BYTES = {"16UC1": 2, "mono16": 2, "32FC1": 4}
 _COLOR_ENCODINGS = ("rgb8", "bgr8")
-
-
-def stamp_ns(stamp: Any) -> int:
-    """``builtin_interfaces/Time`` -> integer nanoseconds."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def _image_bytes(msg: Any, bytes_per_pixel: int) -> np.ndarray:

@@ -1,7 +1,7 @@
 """Bags -> leg-tracker core types, for the offline tools (evaluation, benchmark, real-scan checks).
 
-The offline twin of ``nodes/convert.py``: rosbags' message objects have the same fields as rclpy's, so the
-mapping is the same; it is repeated here only because the core must not import the node package.
+rosbags' message objects have the same fields as rclpy's, so ``scan_from_msg`` serves both: the node's
+``laser_scan_from_msg`` (``nodes/convert.py``) is this function.
 """
 
 from __future__ import annotations
@@ -15,24 +15,16 @@ import numpy as np
 
 from gaitstab_ros.bag import BagReader
 from gaitstab_ros.legs.metrics import Truth
+from gaitstab_ros.stamps import stamp_ns, stamp_seconds
 from gaitstab_ros.types import LaserScanData
 
 SCAN_TOPIC = "/scan"
 TRUTH_TOPIC = "/ground_truth/gait_state"
 
 
-def stamp_seconds(stamp: Any) -> float:
-    """builtin_interfaces/Time -> seconds (float)."""
-    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
-
-
-def stamp_key(stamp: Any) -> int:
-    """builtin_interfaces/Time -> integer nanoseconds (exact, for matching messages by stamp)."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
 def scan_from_msg(msg: Any) -> LaserScanData:
-    """A sensor_msgs/LaserScan (rosbags or rclpy object) as :class:`LaserScanData`."""
+    """A sensor_msgs/LaserScan (rosbags or rclpy object) as :class:`LaserScanData` (ranges as float32,
+    dropouts left in for the detector). The node uses this too."""
     return LaserScanData(stamp=stamp_seconds(msg.header.stamp), angle_min=float(msg.angle_min),
                          angle_max=float(msg.angle_max), angle_increment=float(msg.angle_increment),
                          range_min=float(msg.range_min), range_max=float(msg.range_max),
@@ -43,7 +35,7 @@ def read_scans(path: Path | str, topic: str = SCAN_TOPIC) -> Iterator[tuple[int,
     """(header stamp [ns], scan) for every scan on ``topic``, in bag order."""
     with BagReader(path) as bag:
         for _, msg in bag.decoded([topic]):
-            yield stamp_key(msg.header.stamp), scan_from_msg(msg)
+            yield stamp_ns(msg.header.stamp), scan_from_msg(msg)
 
 
 @dataclass(frozen=True)
@@ -72,10 +64,10 @@ def read_sim_bag(path: Path | str, scan_topic: str = SCAN_TOPIC, truth_topic: st
         for raw, msg in bag.decoded(topics):
             if raw.topic == scan_topic:
                 s = scan_from_msg(msg)
-                scans[stamp_key(msg.header.stamp)] = s
+                scans[stamp_ns(msg.header.stamp)] = s
                 frame = s.frame_id
             elif raw.topic == truth_topic:
-                truth[stamp_key(msg.header.stamp)] = msg
+                truth[stamp_ns(msg.header.stamp)] = msg
             else:
                 for t in msg.transforms:
                     tr = t.transform
