@@ -12,6 +12,8 @@ from typing import Any
 
 from rclpy.serialization import deserialize_message, serialize_message
 
+from gaitstab_ros.stamps import stamp_ns as stamp_of
+
 
 @lru_cache(maxsize=None)
 def message_class(msgtype: str) -> type:
@@ -49,6 +51,4 @@ def type_name(msg_or_class: Any) -> str:
 def stamp_ns(msg: Any) -> int | None:
     """``header.stamp`` in nanoseconds, or None for a message without a header."""
     header = getattr(msg, "header", None)
-    if header is None:
-        return None
-    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+    return None if header is None else stamp_of(header.stamp)

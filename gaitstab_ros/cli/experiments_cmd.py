@@ -10,8 +10,11 @@ from pathlib import Path
 from gaitstab_ros.cli import CliError
 
 
+DEFAULT_DATA = Path("data/default")  # the benchmark dataset (seed 0), managed by the project: made if missing or stale
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--data", type=Path, default=Path("data/default"),
+    p.add_argument("--data", type=Path, default=DEFAULT_DATA,
                    help="simulated dataset folder (default data/default; made by `gaitstab simulate` if missing)")
     p.add_argument("--table", choices=("architectures", "windows", "baselines", "all"), default="all")
     p.add_argument("--quick", action="store_true",
@@ -68,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
                                                per_subject_table, reliability_figure, roc_figure)
     from gaitstab_ros.stability.train import TrainConfig
 
-    ensure_dataset(args.data, remake_stale=args.data == Path("data/default"))
+    ensure_dataset(args.data, remake_stale=args.data == DEFAULT_DATA)
     try:
         sessions = load_dataset(args.data)
     except (FileNotFoundError, ValueError) as exc:

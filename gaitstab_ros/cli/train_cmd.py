@@ -16,7 +16,9 @@ DEFAULT_SEEDS = (0, 100, 200)
 
 
 def default_folder(seed: int) -> Path:
-    return Path("data/default") if seed == 0 else Path(f"data/cohort-seed{seed}")
+    from gaitstab_ros.cli.experiments_cmd import DEFAULT_DATA
+
+    return DEFAULT_DATA if seed == 0 else DEFAULT_DATA.parent / f"cohort-seed{seed}"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -119,10 +119,9 @@ class LegDetector:
         return _CENTROID_DEPTH * cfg.leg_radius
 
     def _remember_widths(self, widths: np.ndarray) -> None:
-        size = len(self._widths)
-        for w in widths[-size:]:
-            self._widths[self._n_widths % size] = w
-            self._n_widths += 1
+        widths = widths[-len(self._widths):]
+        self._widths[(self._n_widths + np.arange(len(widths))) % len(self._widths)] = widths
+        self._n_widths += len(widths)
 
     @property
     def laser_origin(self) -> np.ndarray:

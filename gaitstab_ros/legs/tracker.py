@@ -168,10 +168,8 @@ class LegTracker:
             other = 1 - leg
             if visible[leg] or self.unseen[leg] < cfg.reacquire_after or not visible[other]:
                 continue
-            side = 1.0 if leg == 0 else -1.0
-            sep = np.hypot(*(det.positions - mean[other]).T)
-            ok = ((beta[:, 1:].sum(axis=0) <= 0.1) & (sep <= cfg.max_leg_separation) & (sep >= cfg.min_leg_separation)
-                  & (side * (det.positions[:, 1] - mean[other, 1]) >= -cfg.lateral_order_margin))
+            _, near, in_order = self._pair_candidates(det, beta, mean[other], leg)
+            ok = near & in_order
             if not ok.any():
                 if self._repair_swap(det, beta, leg):
                     visible[:] = True
@@ -188,6 +186,20 @@ class LegTracker:
             visible[leg] = True
         return visible
 
+    def _pair_candidates(self, det: Detections, beta: np.ndarray, anchor: np.ndarray, leg: int
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Where ``leg``'s partner could be beside the other leg at ``anchor`` [m]: each detection's distance
+        from it, whether it is unclaimed (neither leg's association probability above 0.1) within a leg
+        pair's separation of it, and whether it keeps the lateral order (``leg`` 0, the left one, not more
+        than ``lateral_order_margin`` to the right of ``anchor``; ``leg`` 1 mirrored)."""
+        cfg = self.config
+        side = 1.0 if leg == 0 else -1.0
+        sep = np.hypot(*(det.positions - anchor).T)
+        near = ((beta[:, 1:].sum(axis=0) <= 0.1) & (sep <= cfg.max_leg_separation)
+                & (sep >= cfg.min_leg_separation))
+        in_order = side * (det.positions[:, 1] - anchor[1]) >= -cfg.lateral_order_margin
+        return sep, near, in_order
+
     def _repair_swap(self, det: Detections, beta: np.ndarray, leg: int) -> bool:
         """Undo a track that took the other leg's detection; True if both legs restarted.
 
@@ -198,14 +210,10 @@ class LegTracker:
         lateral order, the lost leg with the other track's velocity; the gait-phase probabilities are kept.
         (Before, the lost track coasted for ``max_coast_time`` while the other track followed the wrong leg.)
         """
-        cfg = self.config
         other = 1 - leg
-        side = 1.0 if leg == 0 else -1.0
-        taken = int(np.argmax(beta[other, 1:]))  # the visible track's detection
-        p_taken = det.positions[taken]
-        sep = np.hypot(*(det.positions - p_taken).T)
-        far = ((beta[:, 1:].sum(axis=0) <= 0.1) & (sep <= cfg.max_leg_separation) & (sep >= cfg.min_leg_separation)
-               & (side * (det.positions[:, 1] - p_taken[1]) < -cfg.lateral_order_margin))
+        p_taken = det.positions[int(np.argmax(beta[other, 1:]))]  # the visible track's detection
+        sep, near, in_order = self._pair_candidates(det, beta, p_taken, leg)
+        far = near & ~in_order
         if not far.any():
             return False
         m = int(np.argmin(np.where(far, sep, np.inf)))

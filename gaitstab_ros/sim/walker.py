@@ -297,6 +297,25 @@ def _xcom_for_foot(foot: float, toe: float, b: float, heel_offset: float, D: flo
     return (kappa * foot + b - heel_offset * (1.0 - kappa) - toe * kappa) / E + toe
 
 
+def _tether_pull(dx: float, dy: float, vx_rel: float, vy_rel: float) -> tuple[float, float]:
+    """Acceleration [m/s^2] of the arms on the handles on a CoM ``dx``, ``dy`` [m] from its usual place relative
+    to the rollator, moving at ``vx_rel``, ``vy_rel`` [m/s] relative to it: a stiff, damped tether beyond
+    ``TETHER_SLACK``, nothing within it."""
+    fx = fy = 0.0
+    if abs(dx) > TETHER_SLACK:
+        fx = -TETHER_STIFFNESS * (dx - math.copysign(TETHER_SLACK, dx)) - TETHER_DAMPING * vx_rel
+    if abs(dy) > TETHER_SLACK:
+        fy = -TETHER_STIFFNESS * (dy - math.copysign(TETHER_SLACK, dy)) - TETHER_DAMPING * vy_rel
+    return fx, fy
+
+
+def _lipm_advance(c: float, v: float, e: float, w: float, ch: float, sh: float) -> tuple[float, float]:
+    """Exact LIPM step of one axis: CoM ``c`` and velocity ``v`` about the fixed point ``e`` (the CoP shifted by
+    the other accelerations, ``p - a / w^2``); ``ch``, ``sh`` are cosh and sinh of ``w`` times the step."""
+    d = c - e
+    return e + d * ch + v * sh / w, d * w * sh + v * ch
+
+
 class _Walker:
     """The integration loop of ``simulate_walk`` (scalar Python for speed: 100 state updates per second)."""
 
@@ -372,16 +391,9 @@ class _Walker:
             u = (k + 0.5) / n
             px, py = hx + u * (tx - hx), hy + u * (ty - hy)
             rx += self.rv * h
-            dx, dy = cx - (rx + self.com_rel + self.tether_offset), cy - self.ry
-            fx = fy = 0.0
-            if abs(dx) > TETHER_SLACK:
-                fx = -TETHER_STIFFNESS * (dx - math.copysign(TETHER_SLACK, dx)) - TETHER_DAMPING * (vx - self.rv)
-            if abs(dy) > TETHER_SLACK:
-                fy = -TETHER_STIFFNESS * (dy - math.copysign(TETHER_SLACK, dy)) - TETHER_DAMPING * vy
-            ex, ey = px - fx / (w * w), py - fy / (w * w)
-            ddx, ddy = cx - ex, cy - ey
-            cx, vx = ex + ddx * ch + vx * sh / w, ddx * w * sh + vx * ch
-            cy, vy = ey + ddy * ch + vy * sh / w, ddy * w * sh + vy * ch
+            fx, fy = _tether_pull(cx - (rx + self.com_rel + self.tether_offset), cy - self.ry, vx - self.rv, vy)
+            cx, vx = _lipm_advance(cx, vx, px - fx / (w * w), w, ch, sh)
+            cy, vy = _lipm_advance(cy, vy, py - fy / (w * w), w, ch, sh)
         return cx + vx / w, cy + vy / w
 
     def _plan_swing(self, t: float, v_user: float, freezing: bool, releasing: bool, ax: float, ay: float) -> None:
@@ -408,10 +420,11 @@ class _Walker:
         hx, hy = self._cop(stance_pl, _COP_HEEL)
         tx, ty = self._cop(stance_pl, _COP_TOE)
         hx, hy, tx, ty = hx - sx, hy - sy, tx - sx, ty - sy
-        xi_x = _xcom_after(self.cx + self.vx / w, hx, tx, T_swing, w)
-        xi_y = _xcom_after(self.cy + self.vy / w, hy, ty, T_swing, w)
         if self.hands_on:  # the arms on the handles brace the body: plan with their pull
             xi_x, xi_y = self._predict_xcom(T_swing, hx, hy, tx, ty, w)
+        else:
+            xi_x = _xcom_after(self.cx + self.vx / w, hx, tx, T_swing, w)
+            xi_y = _xcom_after(self.cy + self.vy / w, hy, ty, T_swing, w)
         s = _SIDE_SIGN[swing]
         h_new = self.heading[swing]
         heel = _COP_HEEL * self.fl * math.cos(h_new) + self.lean - sx
@@ -493,16 +506,13 @@ class _Walker:
 
         # accelerations other than gravity about the CoP: trunk sway, events, bracing on the handles
         ax, ay = ou[0] * p.ap_force, ou[1] * p.sway_force
-        tx_ = ty_ = 0.0  # the tether's pull, which the walker does not plan with
+        tx_ = ty_ = 0.0  # the tether's pull (the swing plan looks ahead with it: _predict_xcom)
         if self.hands_on:
             # far from its usual place the body is held by the arms on the rollator: a stiff, damped tether
-            # beyond TETHER_SLACK. The walker does not plan with it (it would settle leaning on it).
+            # beyond TETHER_SLACK
             self.tether_offset -= self.tether_offset * DT / 2.0
-            dx, dy = self.cx - (self.rx + self.com_rel + self.tether_offset), self.cy - self.ry
-            if abs(dx) > TETHER_SLACK:
-                tx_ = -TETHER_STIFFNESS * (dx - math.copysign(TETHER_SLACK, dx)) - TETHER_DAMPING * (self.vx - self.rv)
-            if abs(dy) > TETHER_SLACK:
-                ty_ = -TETHER_STIFFNESS * (dy - math.copysign(TETHER_SLACK, dy)) - TETHER_DAMPING * self.vy
+            tx_, ty_ = _tether_pull(self.cx - (self.rx + self.com_rel + self.tether_offset), self.cy - self.ry,
+                                    self.vx - self.rv, self.vy)
         if t < self.trip_push_until:
             ax += p.stumble_push
         if active is not None and active.kind == EVENT_LURCH:
@@ -560,10 +570,8 @@ class _Walker:
         rec = (self.cx, self.cy, self.vx, self.vy, self.rx, self.ry, self.rv, self.hands_on, self.lean, flags)
         # exact LIPM update with the CoP and accelerations held over DT
         ch, sh = math.cosh(w * DT), math.sinh(w * DT)
-        ex, ey = px - (ax + tx_) / (w * w), py - (ay + ty_) / (w * w)
-        dx, dy = self.cx - ex, self.cy - ey
-        self.cx, self.vx = ex + dx * ch + self.vx * sh / w, dx * w * sh + self.vx * ch
-        self.cy, self.vy = ey + dy * ch + self.vy * sh / w, dy * w * sh + self.vy * ch
+        self.cx, self.vx = _lipm_advance(self.cx, self.vx, px - (ax + tx_) / (w * w), w, ch, sh)
+        self.cy, self.vy = _lipm_advance(self.cy, self.vy, py - (ay + ty_) / (w * w), w, ch, sh)
         return rec
 
 
