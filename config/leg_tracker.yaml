@@ -57,7 +57,7 @@
     # stance leg: spread of its velocity about the ground velocity [m/s] (0..5)
     stance_velocity_std: 0.25
     # swing leg: spread of its velocity as a fraction of its mean swing speed (a minimum-jerk swing has 0.65) (0..5)
-    swing_velocity_spread: 1.2
+    swing_velocity_spread: 1.5
     # stance leg: rate at which its velocity relaxes to the ground velocity [1/s] (0.1..500)
     stance_damping: 500.0
     # swing leg: rate at which its velocity relaxes to its mean swing velocity [1/s] (0.1..500)
@@ -85,9 +85,13 @@
     # the left leg never takes a detection more than this to the right of the right leg's (legs pass front to back, not sideways); large values switch the rule off [m] (0..10)
     lateral_order_margin: 0.05
     # row-major 4x4 Markov matrix over the gait phases (LDS, LS/RSw, RDS, RS/LSw) for one step of transition_dt; rows sum to 1 (0..1)
-    transition_matrix: [0.6, 0.38, 0.0, 0.02, 0.0, 0.9, 0.09, 0.01, 0.02, 0.0, 0.6, 0.38, 0.09, 0.01, 0.0, 0.9]
+    transition_matrix: [0.6, 0.38, 0.0, 0.02, 0.0, 0.85, 0.14, 0.01, 0.02, 0.0, 0.6, 0.38, 0.14, 0.01, 0.0, 0.85]
     # scan period for which transition_matrix is written; other periods rescale the probability of staying in a phase [s] (0.001..1)
     transition_dt: 0.04
+    # model the end of each swing as a state of its own: the swinging leg has stopped (it moves like a stance leg) but the foot is not down yet, so a double support is named only once the stop has lasted (see terminal_swing_stay)
+    terminal_swing: true
+    # probability of staying in terminal swing for one step of transition_dt (0: it lasts exactly one scan) (0..0.95)
+    terminal_swing_stay: 0.4
     # a double support is named after the leading foot: the left leg this far ahead of the right makes LDS 73% likely against RDS (logistic); 0 leaves it to the phase order [m] (0..10)
     leading_foot_scale: 0.05
     # gait-phase probabilities at (re)start (0..1)

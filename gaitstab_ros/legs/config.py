@@ -21,14 +21,15 @@ NODE_NAME = "leg_tracker"
 
 # Row-major 4x4 Markov matrix over GaitPhase (0 LDS, 1 LS/RSw, 2 RDS, 3 RS/LSw) for one step of
 # ``transition_dt``; the cycle is 0 -> 1 -> 2 -> 3 -> 0. Prior dwell times at 25 Hz: DS ~0.1 s, single support
-# ~0.4 s. The true double supports last ~0.2 s, but both legs slow down at their ends, so the likelihoods
-# stretch a DS over the neighbouring frames; the shorter prior balances that (tuned on simulated seeds
-# 101-102: phase accuracy 83.9 % with a 0.2 s prior, 85.4 % with this one).
+# ~0.25 s (the terminal swing of ``terminal_swing`` adds ~0.07 s). The true double supports last ~0.2 s, but
+# both legs slow down at their ends, so the likelihoods stretch a DS over the neighbouring frames; the shorter
+# prior balances that (tuned on simulated seeds 101-102: phase accuracy 83.9 % with a 0.2 s prior, 85.4 % with
+# this one; with terminal swing, a swing stay of 0.85 instead of 0.90 gave 89.0 % against 88.7 %).
 _DEFAULT_TRANSITIONS = [
     0.60, 0.38, 0.00, 0.02,
-    0.00, 0.90, 0.09, 0.01,
+    0.00, 0.85, 0.14, 0.01,
     0.02, 0.00, 0.60, 0.38,
-    0.09, 0.01, 0.00, 0.90,
+    0.14, 0.01, 0.00, 0.85,
 ]
 
 PARAMS: list[ParamSpec] = [
@@ -85,7 +86,7 @@ PARAMS: list[ParamSpec] = [
               minimum=0.0, maximum=5.0, unit="m/s"),
     ParamSpec("stance_velocity_std", 0.25, "stance leg: spread of its velocity about the ground velocity",
               minimum=0.0, maximum=5.0, unit="m/s"),
-    ParamSpec("swing_velocity_spread", 1.2, "swing leg: spread of its velocity as a fraction of its mean swing "
+    ParamSpec("swing_velocity_spread", 1.5, "swing leg: spread of its velocity as a fraction of its mean swing "
               "speed (a minimum-jerk swing has 0.65)", minimum=0.0, maximum=5.0),
     ParamSpec("stance_damping", 500.0, "stance leg: rate at which its velocity relaxes to the ground velocity",
               minimum=0.1, maximum=500.0, unit="1/s"),
@@ -120,6 +121,11 @@ PARAMS: list[ParamSpec] = [
               minimum=0.0, maximum=1.0, length=16),
     ParamSpec("transition_dt", 0.04, "scan period for which transition_matrix is written; other periods rescale "
               "the probability of staying in a phase", minimum=1e-3, maximum=1.0, unit="s"),
+    ParamSpec("terminal_swing", True, "model the end of each swing as a state of its own: the swinging leg has "
+              "stopped (it moves like a stance leg) but the foot is not down yet, so a double support is named "
+              "only once the stop has lasted (see terminal_swing_stay)"),
+    ParamSpec("terminal_swing_stay", 0.4, "probability of staying in terminal swing for one step of transition_dt "
+              "(0: it lasts exactly one scan)", minimum=0.0, maximum=0.95),
     ParamSpec("leading_foot_scale", 0.05, "a double support is named after the leading foot: the left leg this far "
               "ahead of the right makes LDS 73% likely against RDS (logistic); 0 leaves it to the phase order",
               minimum=0.0, maximum=10.0, unit="m"),
@@ -190,6 +196,8 @@ class LegTrackerConfig:
     lateral_order_margin: float
     transition_matrix: tuple[float, ...]
     transition_dt: float
+    terminal_swing: bool
+    terminal_swing_stay: float
     leading_foot_scale: float
     initial_mode_probabilities: tuple[float, ...]
     visible_threshold: float

@@ -80,3 +80,75 @@ def name_double_support(mu: np.ndarray, lead: float, scale: float) -> np.ndarray
     out[lds], out[rds] = total * a / (a + b), total * b / (a + b)
     out = np.maximum(out, _FLOOR)
     return out / out.sum()
+
+
+# The two terminal-swing states of the chain (see :class:`GaitChain`): (swing phase, the double support it ends in).
+_TERMINAL = ((GaitPhase.LEFT_STANCE_RIGHT_SWING, GaitPhase.RIGHT_DOUBLE_SUPPORT),
+             (GaitPhase.RIGHT_STANCE_LEFT_SWING, GaitPhase.LEFT_DOUBLE_SUPPORT))
+
+
+class GaitChain:
+    """The IMM's Markov chain: S states, each tied to one of the four motion models and reported as a phase.
+
+    Without terminal swing the chain is the four gait phases themselves (S = 4, state = model = phase). With
+    it, each single support gets a second state at its end (S = 6, states 4 and 5): the swinging leg has
+    stopped before its heel strikes, so at laser height it moves as in the double support that follows. That
+    state shares that double support's particle sets and likelihood (``model``), but counts as the swing phase
+    (``phase``). Without it a leg that stops one scan before contact is called a double support one scan
+    early, the largest systematic phase error on simulated walks (tuned on seeds 101-102 only).
+
+    ``P`` (S, S) is the nominal matrix for ``transition_dt``: the four phase rows as configured, except that a
+    single support's move to the double support goes through its terminal state, which stays with
+    ``terminal_stay`` and otherwise enters that double support.
+    """
+
+    def __init__(self, transitions: np.ndarray, terminal_swing: bool, terminal_stay: float):
+        P4 = np.asarray(transitions, float).reshape(N_MODES, N_MODES)
+        if not terminal_swing:
+            self.P = P4.copy()
+            self.model = np.arange(N_MODES)
+        else:
+            S = N_MODES + len(_TERMINAL)
+            P = np.zeros((S, S))
+            P[:N_MODES, :N_MODES] = P4
+            for k, (swing, ds) in enumerate(_TERMINAL):
+                t = N_MODES + k
+                P[swing, t], P[swing, ds] = P4[swing, ds], 0.0
+                P[t, t], P[t, ds] = terminal_stay, 1.0 - terminal_stay
+            self.P = P
+            self.model = np.r_[np.arange(N_MODES), [ds for _, ds in _TERMINAL]]
+        self.phase = np.r_[np.arange(N_MODES), [sw for sw, _ in _TERMINAL]][:len(self.model)]
+        self.n_states = len(self.model)
+        self._to_model = np.eye(N_MODES)[self.model]  # (S, 4) indicator
+        self._to_phase = np.eye(N_MODES)[self.phase]
+
+    def from_phases(self, p: np.ndarray) -> np.ndarray:
+        """State probabilities (S,) with the four phases' probabilities on their own states (terminal: 0)."""
+        out = np.full(self.n_states, _FLOOR)
+        out[:N_MODES] = np.asarray(p, float)
+        return out / out.sum()
+
+    def models(self, mu: np.ndarray) -> np.ndarray:
+        """Probabilities (4,) of the motion models (particle sets) given state probabilities ``mu`` (S,)."""
+        return mu @ self._to_model
+
+    def phases(self, mu: np.ndarray) -> np.ndarray:
+        """Probabilities (4,) of the gait phases given state probabilities ``mu`` (S,)."""
+        return mu @ self._to_phase
+
+    def model_mixing(self, mu: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """IMM interaction over the chain, aggregated to the motion models.
+
+        Returns (c, c_models, M): predicted state probabilities (S,), predicted model probabilities (4,) and
+        ``M[i, j] = P(model i at k-1 | model j at k)`` (4, 4; columns sum to 1), for the particle mixing.
+        """
+        joint = P * mu[:, None]  # (S, S): P(state r at k-1, state s at k)
+        c = np.maximum(joint.sum(axis=0), _FLOOR)
+        c = c / c.sum()
+        joint_m = self._to_model.T @ joint @ self._to_model
+        c_m = np.maximum(joint_m.sum(axis=0), _FLOOR)
+        return c, c_m / c_m.sum(), joint_m / c_m[None, :]
+
+    def state_likelihood(self, model_likelihood: np.ndarray) -> np.ndarray:
+        """Each state's likelihood (S,) is its model's (4,)."""
+        return np.asarray(model_likelihood, float)[self.model]

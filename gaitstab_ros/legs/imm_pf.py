@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from gaitstab_ros.legs.config import LegTrackerConfig
-from gaitstab_ros.legs.imm import N_MODES, SWING, mixing, transition_for_dt, update_mode_probabilities
+from gaitstab_ros.legs.imm import N_MODES, SWING, GaitChain, transition_for_dt, update_mode_probabilities
 from gaitstab_ros.legs.motion import PhaseMotionModel
 from gaitstab_ros.legs.pda import chi2_gate, joint_association, lateral_order
 from gaitstab_ros.legs.resample import systematic_resample_rows
@@ -41,13 +41,16 @@ class ImmPdaParticleFilter:
         self.gate = chi2_gate(config.gate_probability)
         self.x = np.zeros((2, N_MODES, self.n, 4))
         self.w = np.full((2, N_MODES, self.n), 1.0 / self.n)
-        self.mu = np.asarray(config.initial_mode_probabilities, float).copy()
-        self.c = self.mu.copy()  # predicted mode probabilities of the last predict()
+        self.chain = GaitChain(config.transitions, config.terminal_swing, config.terminal_swing_stay)
+        self.state_mu = self.chain.from_phases(config.initial_mode_probabilities)  # (S,) chain states
+        self.mu = self.chain.models(self.state_mu)  # (4,) motion models (particle sets)
+        self.c = self.mu.copy()  # predicted model probabilities of the last predict()
+        self._c_state = self.state_mu.copy()
         self.ground_velocity = np.zeros(2)  # g [m/s], set by the tracker before predict()
         self.swing_speed = config.swing_speed_init  # s [m/s], likewise
         self.beta = np.ones((2, 1))  # last combined association probabilities per leg (col 0 = none)
         self.mode_likelihood = np.ones(N_MODES)
-        self._P = config.transitions
+        self._P = self.chain.P
         self._P_cache: tuple[float, np.ndarray] | None = None
         self._moments: tuple[np.ndarray, np.ndarray] | None = None  # cache of moments() under mu
 
@@ -61,8 +64,10 @@ class ImmPdaParticleFilter:
         self.x[..., :2] = centre + cfg.init_position_std * self.rng.standard_normal(shape + (2,))
         self.x[..., 2:] = cfg.init_velocity_std * self.rng.standard_normal(shape + (2,))
         self.w = np.full(shape, 1.0 / self.n)
-        self.mu = np.asarray(cfg.initial_mode_probabilities, float).copy()
+        self.state_mu = self.chain.from_phases(cfg.initial_mode_probabilities)
+        self.mu = self.chain.models(self.state_mu)
         self.c = self.mu.copy()
+        self._c_state = self.state_mu.copy()
         self.beta = np.ones((2, 1))
         self._moments = None
 
@@ -85,8 +90,8 @@ class ImmPdaParticleFilter:
 
     def predict(self, dt: float) -> None:
         """IMM mixing and mode-conditioned propagation over ``dt`` [s] (``dt = 0``: nothing moves)."""
-        c, mix = mixing(self.mu, self.transition(dt))  # mix[i, j] = P(i at k-1 | j at k)
-        self.c = c
+        self._c_state, self.c, mix = self.chain.model_mixing(self.state_mu, self.transition(dt))
+        # mix[i, j] = P(model i at k-1 | model j at k)
         n = self.n
         # for each leg and target mode j: weights over all (source mode i, particle) = mix[i, j] * w[l, i, :]
         p = mix.T[None, :, :, None] * self.w[:, None, :, :]  # (2, j, i, N)
@@ -108,7 +113,7 @@ class ImmPdaParticleFilter:
         M = len(z)
         self._moments = None
         if M == 0:
-            self.mu = update_mode_probabilities(self.c, np.ones(N_MODES))
+            self._set_states(update_mode_probabilities(self._c_state, np.ones(self.chain.n_states)))
             self.mode_likelihood = np.ones(N_MODES)
             self.beta = np.ones((2, 1))
             return self.beta
@@ -130,7 +135,7 @@ class ImmPdaParticleFilter:
         tot = w.sum(axis=2, keepdims=True)
         self.w = np.where(tot > 0, w / np.where(tot > 0, tot, 1.0), 1.0 / self.n)
         self.mode_likelihood = lam
-        self.mu = update_mode_probabilities(self.c, lam)
+        self._set_states(update_mode_probabilities(self._c_state, self.chain.state_likelihood(lam)))
         self.beta = np.einsum("j,jlm->lm", self.mu, beta)
         return self.beta
 
@@ -160,10 +165,19 @@ class ImmPdaParticleFilter:
         g = np.exp(-0.5 * m2) / (2.0 * math.pi * np.sqrt(det))
         return g.transpose(1, 0, 2), m2.transpose(1, 0, 2)
 
-    def set_mode_probabilities(self, mu: np.ndarray) -> None:
-        """Replace the mode probabilities (e.g. after naming the double support by the leading foot)."""
-        self.mu = np.asarray(mu, float)
+    def set_state_probabilities(self, state_mu: np.ndarray) -> None:
+        """Replace the chain's state probabilities (e.g. after naming the double support by the leading foot)."""
+        self._set_states(np.asarray(state_mu, float))
+
+    def _set_states(self, state_mu: np.ndarray) -> None:
+        self.state_mu = state_mu
+        self.mu = self.chain.models(state_mu)
         self._moments = None
+
+    @property
+    def phase_probabilities(self) -> np.ndarray:
+        """Probabilities (4,) of the gait phases (a terminal swing counts as its swing phase)."""
+        return self.chain.phases(self.state_mu)
 
     # -- estimates -------------------------------------------------------------------------------------------
     def mode_means(self) -> np.ndarray:

@@ -117,8 +117,8 @@ class LegTracker:
         beta = f.update(det.positions, self._detection_std(det))
         visible = (1.0 - beta[:, 0]) > self.config.visible_threshold
         pos = f.position_moments()[0]
-        f.set_mode_probabilities(name_double_support(f.mu, float(pos[0, 0] - pos[1, 0]),
-                                                     self.config.leading_foot_scale))
+        f.set_state_probabilities(name_double_support(f.state_mu, float(pos[0, 0] - pos[1, 0]),
+                                                      self.config.leading_foot_scale))
         self.speeds.update(pos, bool(visible.all()), f.mu, dt)
         self.unseen = np.where(visible, 0.0, self.unseen + dt)
         self.last_stamp = stamp
@@ -246,6 +246,6 @@ class LegTracker:
         mean, cov = self.filter.moments()
         legs = [LegEstimate(mean[k, :2].copy(), mean[k, 2:].copy(), cov[k, :2, :2].copy(), bool(visible[k]))
                 for k in range(2)]
-        mu = self.filter.mu.copy()
+        mu = self.filter.phase_probabilities.copy()
         status = TrackStatus.TRACKING if bool(visible.all()) else TrackStatus.PARTIAL
         return GaitEstimate(stamp, legs[0], legs[1], GaitPhase(int(np.argmax(mu))), mu, status)

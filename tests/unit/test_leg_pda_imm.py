@@ -151,3 +151,75 @@ def test_double_support_is_named_after_the_leading_foot():
     right_ahead = name_double_support(mu, -0.2, 0.05)
     assert right_ahead[GaitPhase.RIGHT_DOUBLE_SUPPORT] > 0.58
     np.testing.assert_allclose(name_double_support(mu, 0.2, 0.0), mu)
+
+
+def _chain(terminal: bool, stay: float = 0.4):
+    from gaitstab_ros.legs.imm import GaitChain
+
+    return GaitChain(CFG.transitions, terminal, stay)
+
+
+def test_chain_without_terminal_swing_is_the_phase_chain():
+    chain = _chain(False)
+    assert chain.n_states == 4
+    np.testing.assert_array_equal(chain.model, np.arange(4))
+    np.testing.assert_array_equal(chain.phase, np.arange(4))
+    mu = np.array([0.1, 0.5, 0.15, 0.25])
+    c, c_models, mix = chain.model_mixing(mu, CFG.transitions)
+    c_ref, mix_ref = mixing(mu, CFG.transitions)
+    np.testing.assert_allclose(c, c_ref)
+    np.testing.assert_allclose(c_models, c_ref)
+    np.testing.assert_allclose(mix, mix_ref)
+
+
+@settings(max_examples=40, deadline=None)
+@given(mu=arrays(float, 6, elements=st.floats(0.0, 1.0)), dt=st.floats(0.0, 0.2),
+       stay=st.floats(0.0, 0.95))
+def test_chain_with_terminal_swing_keeps_distributions(mu, dt, stay):
+    chain = _chain(True, stay)
+    assert chain.n_states == 6
+    P = transition_for_dt(chain.P, dt, CFG.transition_dt)
+    np.testing.assert_allclose(P.sum(axis=1), 1.0, atol=1e-12)
+    mu = (mu + 1e-6) / (mu + 1e-6).sum()
+    c, c_models, mix = chain.model_mixing(mu, P)
+    np.testing.assert_allclose(c.sum(), 1.0)
+    np.testing.assert_allclose(c_models, chain.models(c), atol=1e-12)
+    np.testing.assert_allclose(mix.sum(axis=0), 1.0, atol=1e-9)
+    np.testing.assert_allclose(chain.phases(mu).sum(), 1.0)
+
+
+def test_terminal_swing_moves_like_the_next_double_support_and_counts_as_swing():
+    chain = _chain(True)
+    lsrs, rds = GaitPhase.LEFT_STANCE_RIGHT_SWING, GaitPhase.RIGHT_DOUBLE_SUPPORT
+    rsls, lds = GaitPhase.RIGHT_STANCE_LEFT_SWING, GaitPhase.LEFT_DOUBLE_SUPPORT
+    assert chain.model[4] == rds and chain.phase[4] == lsrs
+    assert chain.model[5] == lds and chain.phase[5] == rsls
+    # a single support reaches its double support only through its terminal state
+    assert chain.P[lsrs, rds] == 0 and chain.P[lsrs, 4] == pytest.approx(CFG.transitions[lsrs, rds])
+    assert chain.P[4, 4] == pytest.approx(0.4) and chain.P[4, rds] == pytest.approx(0.6)
+    np.testing.assert_allclose(chain.P.sum(axis=1), 1.0)
+
+
+def _double_support_scan(terminal: bool) -> int:
+    """First scan named RDS by the chain's mode update when the motion models' likelihoods favour the right
+    swing (LS/RSw) up to scan 9 and the right double support's model (both legs still) from scan 10 on."""
+    from gaitstab_ros.legs.imm import update_mode_probabilities
+
+    chain = _chain(terminal)
+    P = transition_for_dt(chain.P, 0.025, CFG.transition_dt)
+    mu = chain.from_phases([0.0, 1.0, 0.0, 0.0])
+    for k in range(30):
+        lam = np.ones(4)
+        lam[GaitPhase.LEFT_STANCE_RIGHT_SWING if k < 10 else GaitPhase.RIGHT_DOUBLE_SUPPORT] = 50.0
+        c, _, _ = chain.model_mixing(mu, P)
+        mu = update_mode_probabilities(c, chain.state_likelihood(lam))
+        if int(np.argmax(chain.phases(mu))) == GaitPhase.RIGHT_DOUBLE_SUPPORT:
+            return k
+    return 99
+
+
+def test_terminal_swing_names_the_double_support_a_scan_after_the_leg_stops():
+    # a leg stops at laser height a little before its heel strikes: the plain chain names the double support
+    # as soon as the leg moves like a stance leg, the chain with terminal swing only once that has lasted
+    assert _double_support_scan(False) == 10
+    assert 11 <= _double_support_scan(True) <= 12  # terminal_swing_stay 0.4 per 40 ms: 1-2 scans of 25 ms
