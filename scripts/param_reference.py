@@ -2,7 +2,8 @@
 """Write docs/parameters.md: every node parameter with type, default, range and description, from the
 specs the nodes declare (so the reference cannot drift from the code).
 
-    .venv/bin/python scripts/param_reference.py
+    .venv/bin/python scripts/param_reference.py            # write it
+    .venv/bin/python scripts/param_reference.py --check    # exit 1 if it is out of date (a test runs this)
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
-def main() -> int:
+def reference() -> str:
+    """The text of docs/parameters.md for the specs in the code now."""
     from gaitstab_ros.checks import NODE_PARAM_SPECS
 
     lines = ["# Node parameters", "",
@@ -36,11 +38,22 @@ def main() -> int:
             desc = s.description.replace("|", "\\|")
             lines.append(f"| `{s.name}` | {s.kind} | `{default}` | {rng} | {s.unit} | {desc} |")
         lines.append("")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str]) -> int:
     out = ROOT / "docs" / "parameters.md"
-    out.write_text("\n".join(lines) + "\n")
+    text = reference()
+    if "--check" in argv:
+        if not out.exists() or out.read_text() != text:
+            print(f"{out} is out of date: run scripts/param_reference.py", file=sys.stderr)
+            return 1
+        print(f"{out} is up to date")
+        return 0
+    out.write_text(text)
     print(f"wrote {out}")
     return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(main(sys.argv[1:]))

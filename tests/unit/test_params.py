@@ -76,3 +76,15 @@ def test_rclpy_node_rejects_misspelled_yaml_parameter(tmp_path):
         node.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)
+
+
+def test_parameter_reference_matches_the_specs():
+    # docs/parameters.md is generated from the specs; a spec changed without regenerating it fails here
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    run = subprocess.run([sys.executable, str(root / "scripts" / "param_reference.py"), "--check"],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
