@@ -4,6 +4,10 @@ One particle filter per leg, and per leg one particle set per gait-phase mode (I
 & Driessen): particles ``x`` (2 legs, 4 modes, N, 4) with state ``[x, y, vx, vy]`` in ``base_link``, weights
 ``w`` (2, 4, N), mode probabilities ``mu`` (4,) shared by both legs (a gait phase describes both).
 
+The Markov chain behind the modes is a :class:`gaitstab_ros.legs.imm.GaitChain`: its states (``state_mu``,
+4 or 6 with terminal swing) are tied to the four motion models, so ``mu`` is the chain's probability summed
+per model and :attr:`ImmPdaParticleFilter.phase_probabilities` the same summed per reported gait phase.
+
 One cycle, as filterpy filters: :meth:`predict` then :meth:`update`.
 
 - ``predict(dt)``: IMM interaction (mixing probabilities from the Markov matrix for this ``dt``; each mode's

@@ -6,8 +6,9 @@ scan's stamp. Track management:
 - **start**: from the two leg candidates of one scan nearest the middle of the region of interest that are a
   plausible pair (``min_leg_separation``..``max_leg_separation`` apart); left is the one with larger y
   (``base_link``, the user faces +x). Until then the status is LOST.
-- **phase**: after each update the double-support probability is shared between LDS and RDS by which foot
-  leads (``leading_foot_scale``); the gait speeds the motion models use are learnt from the tracked legs.
+- **phase**: the most probable gait phase of the chain (a terminal swing counts as its swing); after each
+  update the double-support probability is shared between LDS and RDS by which foot leads
+  (``leading_foot_scale``); the gait speeds the motion models use are learnt from the tracked legs.
 - **reacquisition**: a leg missed for ``reacquire_after`` while the other is detected restarts (its particles
   only) at an unclaimed detection beside the other leg, on its own side: a swing can outrun every mode's gate.
 - **loss**: a leg undetected for longer than ``max_coast_time``, a leg whose position std exceeds
