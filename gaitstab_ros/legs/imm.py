@@ -43,9 +43,13 @@ def mixing(mu: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Returns (c, M): predicted mode probabilities ``c_j = sum_i P_ij mu_i`` and mixing probabilities
     ``M[i, j] = P(mode i at k-1 | mode j at k) = P_ij mu_i / c_j`` (columns sum to 1).
     """
-    joint = P * mu[:, None]
-    c = joint.sum(axis=0)
-    c = np.maximum(c, _FLOOR)
+    return _condition(P * mu[:, None])
+
+
+def _condition(joint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """From ``joint[i, j] = P(i at k-1, j at k)``: the distribution of ``j`` (normalised, floored) and the
+    conditional ``P(i at k-1 | j at k)`` (columns sum to 1)."""
+    c = np.maximum(joint.sum(axis=0), _FLOOR)
     return c / c.sum(), joint / c[None, :]
 
 
@@ -104,21 +108,16 @@ class GaitChain:
 
     def __init__(self, transitions: np.ndarray, terminal_swing: bool, terminal_stay: float):
         P4 = np.asarray(transitions, float).reshape(N_MODES, N_MODES)
-        if not terminal_swing:
-            self.P = P4.copy()
-            self.model = np.arange(N_MODES)
-        else:
-            S = N_MODES + len(_TERMINAL)
-            P = np.zeros((S, S))
-            P[:N_MODES, :N_MODES] = P4
-            for k, (swing, ds) in enumerate(_TERMINAL):
-                t = N_MODES + k
-                P[swing, t], P[swing, ds] = P4[swing, ds], 0.0
-                P[t, t], P[t, ds] = terminal_stay, 1.0 - terminal_stay
-            self.P = P
-            self.model = np.r_[np.arange(N_MODES), [ds for _, ds in _TERMINAL]]
-        self.phase = np.r_[np.arange(N_MODES), [sw for sw, _ in _TERMINAL]][:len(self.model)]
-        self.n_states = len(self.model)
+        terminal = _TERMINAL if terminal_swing else ()
+        self.n_states = S = N_MODES + len(terminal)
+        self.model = np.r_[np.arange(N_MODES), [ds for _, ds in terminal]].astype(int)
+        self.phase = np.r_[np.arange(N_MODES), [sw for sw, _ in terminal]].astype(int)
+        P = np.zeros((S, S))
+        P[:N_MODES, :N_MODES] = P4
+        for t, (swing, ds) in enumerate(terminal, start=N_MODES):
+            P[swing, t], P[swing, ds] = P4[swing, ds], 0.0
+            P[t, t], P[t, ds] = terminal_stay, 1.0 - terminal_stay
+        self.P = P
         self._to_model = np.eye(N_MODES)[self.model]  # (S, 4) indicator
         self._to_phase = np.eye(N_MODES)[self.phase]
 
@@ -143,11 +142,9 @@ class GaitChain:
         ``M[i, j] = P(model i at k-1 | model j at k)`` (4, 4; columns sum to 1), for the particle mixing.
         """
         joint = P * mu[:, None]  # (S, S): P(state r at k-1, state s at k)
-        c = np.maximum(joint.sum(axis=0), _FLOOR)
-        c = c / c.sum()
-        joint_m = self._to_model.T @ joint @ self._to_model
-        c_m = np.maximum(joint_m.sum(axis=0), _FLOOR)
-        return c, c_m / c_m.sum(), joint_m / c_m[None, :]
+        c = _condition(joint)[0]
+        c_models, M = _condition(self._to_model.T @ joint @ self._to_model)
+        return c, c_models, M
 
     def state_likelihood(self, model_likelihood: np.ndarray) -> np.ndarray:
         """Each state's likelihood (S,) is its model's (4,)."""

@@ -46,15 +46,11 @@ class ImmPdaParticleFilter:
         self.x = np.zeros((2, N_MODES, self.n, 4))
         self.w = np.full((2, N_MODES, self.n), 1.0 / self.n)
         self.chain = GaitChain(config.transitions, config.terminal_swing, config.terminal_swing_stay)
-        self.state_mu = self.chain.from_phases(config.initial_mode_probabilities)  # (S,) chain states
-        self.mu = self.chain.models(self.state_mu)  # (4,) motion models (particle sets)
-        self.c = self.mu.copy()  # predicted model probabilities of the last predict()
-        self._c_state = self.state_mu.copy()
+        self._reset_modes()
         self.ground_velocity = np.zeros(2)  # g [m/s], set by the tracker before predict()
         self.swing_speed = config.swing_speed_init  # s [m/s], likewise
         self.beta = np.ones((2, 1))  # last combined association probabilities per leg (col 0 = none)
         self.mode_likelihood = np.ones(N_MODES)
-        self._P = self.chain.P
         self._P_cache: tuple[float, np.ndarray] | None = None
         self._moments: tuple[np.ndarray, np.ndarray] | None = None  # cache of moments() under mu
 
@@ -68,12 +64,14 @@ class ImmPdaParticleFilter:
         self.x[..., :2] = centre + cfg.init_position_std * self.rng.standard_normal(shape + (2,))
         self.x[..., 2:] = cfg.init_velocity_std * self.rng.standard_normal(shape + (2,))
         self.w = np.full(shape, 1.0 / self.n)
-        self.state_mu = self.chain.from_phases(cfg.initial_mode_probabilities)
-        self.mu = self.chain.models(self.state_mu)
-        self.c = self.mu.copy()
-        self._c_state = self.state_mu.copy()
+        self._reset_modes()
         self.beta = np.ones((2, 1))
-        self._moments = None
+
+    def _reset_modes(self) -> None:
+        """Chain states (S,), motion models (4,) and their predictions from the config's prior."""
+        self.set_state_probabilities(self.chain.from_phases(self.config.initial_mode_probabilities))
+        self.c = self.mu.copy()  # predicted model probabilities of the last predict()
+        self._c_state = self.state_mu.copy()  # predicted state probabilities, likewise
 
     def reseed_leg(self, leg: int, position: np.ndarray, velocity: np.ndarray) -> None:
         """Restart one leg's particles (all modes) around ``position`` [m] with mean ``velocity`` [m/s]."""
@@ -89,7 +87,7 @@ class ImmPdaParticleFilter:
         """Markov matrix for a step of ``dt`` [s] (cached: scan periods repeat)."""
         key = round(float(dt), 6)
         if self._P_cache is None or self._P_cache[0] != key:
-            self._P_cache = (key, transition_for_dt(self._P, key, self.config.transition_dt))
+            self._P_cache = (key, transition_for_dt(self.chain.P, key, self.config.transition_dt))
         return self._P_cache[1]
 
     def predict(self, dt: float) -> None:
@@ -117,7 +115,7 @@ class ImmPdaParticleFilter:
         M = len(z)
         self._moments = None
         if M == 0:
-            self._set_states(update_mode_probabilities(self._c_state, np.ones(self.chain.n_states)))
+            self.set_state_probabilities(update_mode_probabilities(self._c_state, np.ones(self.chain.n_states)))
             self.mode_likelihood = np.ones(N_MODES)
             self.beta = np.ones((2, 1))
             return self.beta
@@ -139,7 +137,7 @@ class ImmPdaParticleFilter:
         tot = w.sum(axis=2, keepdims=True)
         self.w = np.where(tot > 0, w / np.where(tot > 0, tot, 1.0), 1.0 / self.n)
         self.mode_likelihood = lam
-        self._set_states(update_mode_probabilities(self._c_state, self.chain.state_likelihood(lam)))
+        self.set_state_probabilities(update_mode_probabilities(self._c_state, self.chain.state_likelihood(lam)))
         self.beta = np.einsum("j,jlm->lm", self.mu, beta)
         return self.beta
 
@@ -170,12 +168,10 @@ class ImmPdaParticleFilter:
         return g.transpose(1, 0, 2), m2.transpose(1, 0, 2)
 
     def set_state_probabilities(self, state_mu: np.ndarray) -> None:
-        """Replace the chain's state probabilities (e.g. after naming the double support by the leading foot)."""
-        self._set_states(np.asarray(state_mu, float))
-
-    def _set_states(self, state_mu: np.ndarray) -> None:
-        self.state_mu = state_mu
-        self.mu = self.chain.models(state_mu)
+        """Replace the chain's state probabilities (S,) and with them the models' ``mu`` (e.g. after naming the
+        double support by the leading foot)."""
+        self.state_mu = np.asarray(state_mu, float)
+        self.mu = self.chain.models(self.state_mu)
         self._moments = None
 
     @property

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from gaitstab_ros.legs.config import LegTrackerConfig
-from gaitstab_ros.legs.imm import SWING, mixing, transition_for_dt, update_mode_probabilities
+from gaitstab_ros.legs.imm import SWING, GaitChain, mixing, transition_for_dt, update_mode_probabilities
 from gaitstab_ros.legs.imm_pf import ImmPdaParticleFilter
 from gaitstab_ros.legs.pda import chi2_gate, joint_association
 from gaitstab_ros.legs.resample import systematic_resample_rows
@@ -154,8 +154,6 @@ def test_double_support_is_named_after_the_leading_foot():
 
 
 def _chain(terminal: bool, stay: float = 0.4):
-    from gaitstab_ros.legs.imm import GaitChain
-
     return GaitChain(CFG.transitions, terminal, stay)
 
 
@@ -203,8 +201,6 @@ def test_terminal_swing_moves_like_the_next_double_support_and_counts_as_swing()
 def _double_support_scan(terminal: bool) -> int:
     """First scan named RDS by the chain's mode update when the motion models' likelihoods favour the right
     swing (LS/RSw) up to scan 9 and the right double support's model (both legs still) from scan 10 on."""
-    from gaitstab_ros.legs.imm import update_mode_probabilities
-
     chain = _chain(terminal)
     P = transition_for_dt(chain.P, 0.025, CFG.transition_dt)
     mu = chain.from_phases([0.0, 1.0, 0.0, 0.0])

@@ -1,5 +1,9 @@
 """Parameters: typed, ranged, validated the same offline and in a node; unknown names are errors."""
 
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
 
 from gaitstab_ros.params import ParameterError, ParamSpec, load_params_file, validate_all
@@ -80,10 +84,6 @@ def test_rclpy_node_rejects_misspelled_yaml_parameter(tmp_path):
 
 def test_parameter_reference_matches_the_specs():
     # docs/parameters.md is generated from the specs; a spec changed without regenerating it fails here
-    import subprocess
-    import sys
-    from pathlib import Path
-
     root = Path(__file__).resolve().parents[2]
     run = subprocess.run([sys.executable, str(root / "scripts" / "param_reference.py"), "--check"],
                          capture_output=True, text=True, timeout=120)
