@@ -2,7 +2,8 @@
 
 ``run_node(factory, name)`` initialises rclpy, builds the node (a :class:`StartupError` — bad parameters,
 missing model — ends the process with its message and exit code 2), spins until SIGINT/SIGTERM or an
-external shutdown (a clean exit 0), and always destroys the node and shuts rclpy down.
+external shutdown (a clean exit 0, also when the signal comes while the node is being built), and always
+destroys the node and shuts rclpy down.
 """
 
 from __future__ import annotations
@@ -33,6 +34,12 @@ def run_node(factory: Callable[[], Node], name: str, on_exit: Callable[[Node], N
         except StartupError as exc:
             print(f"[{name}] cannot start: {exc}", file=sys.stderr, flush=True)
             return 2
+        except Exception:
+            # SIGINT/SIGTERM while the node was being built: rclpy's handler shut the context down, so
+            # creating the node (or one of its entities) failed; that is a requested stop, not a crash
+            if not rclpy.ok():
+                return 0
+            raise
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):  # SIGINT at any point: a clean exit
