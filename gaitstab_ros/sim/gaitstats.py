@@ -73,8 +73,8 @@ def body_height(trial: LandmarkTrial) -> float:
     if trial.height:
         return float(trial.height)
     p = trial.points
-    legs = [np.linalg.norm(p[f"hip_{s}"] - p[f"knee_{s}"], axis=1) + np.linalg.norm(p[f"knee_{s}"] - p[f"ankle_{s}"], axis=1)
-            for s in SIDES]
+    legs = [np.linalg.norm(p[f"hip_{s}"] - p[f"knee_{s}"], axis=1)
+            + np.linalg.norm(p[f"knee_{s}"] - p[f"ankle_{s}"], axis=1) for s in SIDES]
     return float(np.nanmedian(np.concatenate(legs))) / (THIGH_RATIO + SHANK_RATIO)
 
 
@@ -94,12 +94,15 @@ def _peak_times(trial: LandmarkTrial, signal: np.ndarray, min_gap: float, promin
     return out
 
 
-def detect_contacts(trial: LandmarkTrial, min_stride: float = 0.5, prominence: float = 0.02) -> list[tuple[float, str, str]]:
+def detect_contacts(trial: LandmarkTrial, min_stride: float = 0.5,
+                    prominence: float = 0.02) -> list[tuple[float, str, str]]:
     """Foot strikes and offs from kinematics, with the coordinate method of Zeni, Richards & Higginson 2008
     (Gait & Posture 27:710-714): a heel strike when the heel is furthest ahead of the pelvis, a toe off
     when the toe is furthest behind it (forward positions relative to the pelvis centre, low-passed).
     Extremes closer than ``min_stride`` [s] on the same foot, or less prominent than ``prominence`` [m],
-    are ignored. Threshold-free, so it also works for slow, short-stepping gait."""
+    are ignored. Threshold-free, so it also works for slow, short-stepping gait. Against force-plate events
+    the heel strikes come early (35-41 ms on the 0.9 m/s kineticstoolkit trial, up to 20 ms at 1.27 m/s on
+    the Rajagopal trial), toe offs within 35 ms."""
     px = trial.points["pelvis"][:, 0]
     out = []
     for s in SIDES:
@@ -324,7 +327,8 @@ def gait_statistics(trial: LandmarkTrial, com: np.ndarray | None = None, com_hei
         w_heel.append(abs(h1[1] - h0[1]))
         w_centre.append(abs(c1[1] - c0[1]))
     out["cadence"] = 60.0 / _mean(dts) if dts else float("nan")
-    out["step_length"], out["step_width_heel"], out["step_width_centre"] = _mean(lengths), _mean(w_heel), _mean(w_centre)
+    out["step_length"] = _mean(lengths)
+    out["step_width_heel"], out["step_width_centre"] = _mean(w_heel), _mean(w_centre)
     out["n_steps"] = float(len(steps))
 
     known = [(t1 - t0, ds) for t0, _, t1, _, ds in steps if np.isfinite(ds)]

@@ -172,7 +172,8 @@ def trial_from_markers(name: str, t: np.ndarray, labels: list[str], xyz: np.ndar
              + ["sacrum", "vertex"]}
     posterior = ["psis_left", "psis_right"] if found["psis_left"] is not None and found["psis_right"] is not None \
         else ["sacrum"]
-    required = ["asis_left", "asis_right", *posterior] + [f"{s}_{side}" for s in REQUIRED_LEGS for side in ("left", "right")]
+    legs = [f"{s}_{side}" for s in REQUIRED_LEGS for side in ("left", "right")]
+    required = ["asis_left", "asis_right", *posterior, *legs]
     missing = [lm for lm in required if found[lm] is None]
     if missing:
         what = "; ".join(f"{lm} (any of {', '.join(_candidates(lm))})" for lm in missing)
@@ -509,7 +510,7 @@ def read_c3d(path_or_zip, height: float | None = None) -> LandmarkTrial:
         for (mins, secs), cx, lb in zip(times.T, ctx, labs):
             side = {"left": "left", "right": "right"}.get(str(cx).strip().lower())
             lb = str(lb).strip().lower()
-            kind = "strike" if lb in ("foot strike", "heel strike") else "off" if lb in ("foot off", "toe off") else None
+            kind = {"foot strike": "strike", "heel strike": "strike", "foot off": "off", "toe off": "off"}.get(lb)
             if side and kind:
                 events.append((60.0 * mins + secs, side, kind))
     if height is None:
@@ -552,6 +553,6 @@ def static_height(trc_path) -> float:
         return float(np.nanmedian(trial.points["vertex"][:, 2]))
     sh = [trial.points[k][:, 2] for k in ("shoulder_left", "shoulder_right") if k in trial.points]
     if not sh:
-        raise MocapError(f"{path.name}: no vertex or shoulder marker (any of "
-                         f"{', '.join(_SINGLE['vertex'] + tuple(_candidates('shoulder_left') + _candidates('shoulder_right')))})")
+        names = [*_SINGLE["vertex"], *_candidates("shoulder_left"), *_candidates("shoulder_right")]
+        raise MocapError(f"{path.name}: no vertex or shoulder marker (any of {', '.join(names)})")
     return float(np.nanmedian(np.concatenate(sh))) / SHOULDER_HEIGHT_RATIO

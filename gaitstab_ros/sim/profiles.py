@@ -93,47 +93,49 @@ class Body:
 
 @dataclass(frozen=True)
 class GaitProfile:
-    """How a person walks with the rollator: the real gait cycle behind it, its timing, variability and events.
+    """How a person walks with the rollator: the mean gait, its variability and pathological events.
 
-    Legs: ``cycle`` names the real joint-angle gait cycle (``gait_cycles``: ``normal`` or ``crouch1`` ...
-    ``crouch4``), optionally blended with ``cycle_blend_with`` by ``cycle_blend`` in [0, 1] (a milder
-    crouch). Mean gait: ``speed`` [m/s] and ``cadence`` [steps/min] give the step length (the cycle's
-    sagittal amplitudes are scaled to it); ``step_width`` [m] heel to heel (the hip adduction is offset to
-    it); ``double_support`` is the share of the gait cycle with both feet down (the cycle is time-warped to
-    it). ``knee_flexion_gain`` scales the swing knee flexion (foot clearance). ``toe_out`` [rad] is the foot
-    progression angle. ``trunk_lean`` [rad] is a forward stoop of the trunk on top of the cycle's own.
-    Variability: coefficients of variation of step length and stride time, SD of step width [m], per stride.
-    ``distance`` [m]: usual horizontal distance from the CoM to the LRF.
-    Events [per minute]: stumbles (a swing foot catches; ``trip_pitch`` scales the trunk's forward pitch),
-    freezes, releases of the handles, lateral lurches (``lurch_size`` scales the sideways push);
-    ``fall_share`` of the stumbles and lurches end in a fall onto the rollator.
+    Mean gait: ``speed`` [m/s] and ``cadence`` [steps/min] give the step length; ``step_width`` [m];
+    ``double_support`` is the share of the gait cycle with both feet down (two double-support periods).
+    Variability: coefficients of variation of step length and step time, SD of step width [m].
+    Control: the walker places each foot relative to Hof's extrapolated CoM; ``placement_gain`` < 1 is
+    under-stepping (the foot lands short of where balance needs it); ``ankle_control`` in [0, 1] is how much
+    of the stance foot the CoP may use to correct the rest (ankle strategy). ``lean`` [m] is the forward offset of
+    the CoM ahead of its usual place over the feet, carried by the arms on the handles.
+    ``sway_force`` / ``ap_force`` [m/s^2] are the SDs of slow random accelerations of the CoM (trunk sway).
+    ``arm_support`` is the share of body weight leaning on the handles: it does not topple the body, so
+    the inverted pendulum is slower with the hands on (sqrt(1 - share) of its free rate).
+    Events [per minute]: stumbles (a swing foot catches), freezes (feet stop, upper body goes on),
+    releases of the handles (with a backward drift), lateral lurches. Their sizes are below.
     """
 
     name: str
     description: str
-    cycle: str = "normal"
-    cycle_blend_with: str = "normal"
-    cycle_blend: float = 0.0
     speed: float = 0.70
     cadence: float = 100.0
-    step_width: float = 0.12
+    step_width: float = 0.11
     double_support: float = 0.30
     cv_step_length: float = 0.03
     cv_step_time: float = 0.025
     sd_step_width: float = 0.015
-    knee_flexion_gain: float = 1.0
-    toe_out: float = 0.10             # foot progression angle [rad]
-    trunk_lean: float = 0.0           # extra forward trunk pitch [rad]
+    foot_clearance: float = 0.10      # peak ankle lift in swing [m]
+    toe_out: float = 0.12             # foot heading outwards [rad]
+    placement_gain: float = 1.0
+    ankle_control: float = 1.0        # share of the foot the CoP may use to correct balance (ankle strategy)
+    lean: float = 0.0
+    sway_force: float = 0.06
+    ap_force: float = 0.06
+    arm_support: float = 0.20        # share of body weight carried by the arms on the handles
     distance: float = 0.55            # usual horizontal distance CoM -> LRF [m]
     stumble_rate: float = 0.0
-    trip_pitch: float = 1.0
+    stumble_push: float = 2.5         # forward acceleration of the CoM during a trip [m/s^2]
     freeze_rate: float = 0.0
     freeze_duration: tuple[float, float] = (1.5, 3.5)
     release_rate: float = 0.0
     release_duration: tuple[float, float] = (2.0, 4.0)
+    release_push: float = 2.5         # backward acceleration when pushing off the handles [m/s^2]
     lurch_rate: float = 0.0
-    lurch_size: float = 1.0
-    fall_share: float = 0.0
+    lurch_push: float = 2.0           # lateral acceleration of a lurch [m/s^2]
 
     @property
     def step_time(self) -> float:
@@ -151,48 +153,46 @@ def _p(**kw) -> GaitProfile:
     return GaitProfile(**kw)
 
 
-# Each profile's legs come from a real gait cycle (docs/simulator.md, "Profiles"): unimpaired gait for the
-# healthy walker and for walkers whose problem is balance control rather than the leg pattern; OpenSim's
-# crouch cycles (flexed knees and hips, low clearance) for the stooped, shuffling and stumbling walkers.
 PROFILES: dict[str, GaitProfile] = {
     p.name: p
     for p in [
         _p(name="healthy",
            description="healthy older adult walking comfortably with the rollator",
-           speed=0.85, cadence=104.0, step_width=0.12, double_support=0.26,
-           cv_step_length=0.025, cv_step_time=0.02, sd_step_width=0.012),
+           speed=0.85, cadence=104.0, step_width=0.10, double_support=0.28,
+           cv_step_length=0.025, cv_step_time=0.02, sd_step_width=0.012, sway_force=0.04, ap_force=0.04),
         _p(name="shuffling",
-           description="short shuffling steps, long double support, low clearance, stooped; toe-drag trips",
-           cycle="normal", cycle_blend_with="crouch1", cycle_blend=0.35,
-           speed=0.40, cadence=100.0, step_width=0.13, double_support=0.36, knee_flexion_gain=0.6,
-           cv_step_length=0.06, cv_step_time=0.04, trunk_lean=0.15, stumble_rate=2.0, fall_share=0.1),
+           description="short shuffling steps, long double support, low clearance; festinating bursts and toe-drag trips",
+           speed=0.40, cadence=100.0, step_width=0.13, double_support=0.36, foot_clearance=0.04,
+           cv_step_length=0.06, cv_step_time=0.04, lean=0.07, stumble_rate=2.0, ankle_control=0.6,
+           stumble_push=2.0),
         _p(name="high_variability",
            description="irregular steps: large step-to-step variability of length, timing and width",
-           speed=0.60, cadence=96.0, step_width=0.13, double_support=0.32,
-           cv_step_length=0.08, cv_step_time=0.06, sd_step_width=0.025,
-           stumble_rate=2.0, lurch_rate=2.0, fall_share=0.1),
+           speed=0.60, cadence=96.0, step_width=0.12, double_support=0.32,
+           cv_step_length=0.06, cv_step_time=0.05, sd_step_width=0.02, ankle_control=0.5,
+           stumble_rate=2.0, lurch_rate=2.0),
         _p(name="lateral_sway",
-           description="large side-to-side sway with lateral losses of balance, wide steps",
-           speed=0.55, cadence=94.0, step_width=0.16, double_support=0.32,
-           sd_step_width=0.025, lurch_rate=5.0, lurch_size=1.2, fall_share=0.1),
+           description="large side-to-side sway with lateral lurches, weak lateral control",
+           speed=0.55, cadence=94.0, step_width=0.15, double_support=0.32,
+           sd_step_width=0.015, sway_force=0.07, lurch_rate=5.0, lurch_push=2.0, ankle_control=0.6),
         _p(name="forward_lean",
-           description="stooped, flexed posture leaning towards the handles (crouch gait), low clearance, trips",
-           cycle="normal", cycle_blend_with="crouch2", cycle_blend=0.4, speed=0.55, cadence=100.0, step_width=0.13, double_support=0.33,
-           distance=0.48, trunk_lean=0.10, cv_step_length=0.06, knee_flexion_gain=0.8,
-           stumble_rate=4.0, trip_pitch=1.2, fall_share=0.15),
+           description="stooped posture leaning on the handles, CoM ahead of the feet",
+           speed=0.55, cadence=100.0, step_width=0.12, double_support=0.33, lean=0.11,
+           distance=0.45, ap_force=0.10, cv_step_length=0.06,
+           # a stooped walker's low, shuffling feet catch (the forward falls of kyphotic gait); the lean
+           # alone, carried by the handles, does not take the CoM out of the base of support
+           foot_clearance=0.06, stumble_rate=4.0, stumble_push=3.0),
         _p(name="freezing",
            description="hesitation and freezing of gait: the feet stop while the upper body and rollator go on",
-           cycle="normal", cycle_blend_with="crouch1", cycle_blend=0.3,
-           speed=0.50, cadence=104.0, step_width=0.12, double_support=0.34, knee_flexion_gain=0.8,
-           cv_step_length=0.06, trunk_lean=0.08, freeze_rate=6.0, freeze_duration=(2.0, 4.0)),
+           speed=0.50, cadence=104.0, step_width=0.12, double_support=0.34, foot_clearance=0.06,
+           cv_step_length=0.06, freeze_rate=6.0, freeze_duration=(2.0, 4.0), ankle_control=0.6),
         _p(name="stumbling",
-           description="stumbles and near-falls: low swing clearance (crouch gait), swing feet catch, recovery steps",
-           cycle="normal", cycle_blend_with="crouch3", cycle_blend=0.4, speed=0.65, cadence=100.0, step_width=0.12, double_support=0.31,
-           cv_step_length=0.05, stumble_rate=6.0, trip_pitch=1.3, fall_share=0.15),
+           description="stumbles and near-falls: swing feet catch, with recovery steps",
+           speed=0.65, cadence=100.0, step_width=0.11, double_support=0.31, foot_clearance=0.06,
+           cv_step_length=0.05, stumble_rate=6.0, stumble_push=3.5, ankle_control=0.7),
         _p(name="letting_go",
-           description="lets go of the handles now and then, hesitates and drifts back from the rollator",
+           description="lets go of the handles now and then and drifts back from the rollator",
            speed=0.60, cadence=98.0, step_width=0.12, double_support=0.31, cv_step_length=0.05,
-           release_rate=3.0),
+           release_rate=3.0, ankle_control=0.8),
     ]
 }
 

@@ -43,7 +43,7 @@ from gaitstab_ros.sim.lrf import LrfConfig, LrfScene, cast, measure
 from gaitstab_ros.sim.profiles import Subject
 from gaitstab_ros.sim.rgbd import CameraConfig, DepthRenderer, KeypointDetector, depth_measure, quadric, segment_frame
 from gaitstab_ros.sim.scene import Pose, Rollator, Room, make_room, optical_rotation
-from gaitstab_ros.sim.walker import EVENT_FALL, EVENT_NAMES, WalkTrajectory, simulate_walk
+from gaitstab_ros.sim.walker import EVENT_NAMES, WalkTrajectory, simulate_walk
 from gaitstab_ros.stability.margins import (LabelThresholds, convex_hull, episodes, extrapolated_com, is_double_support,
                                             label_frames, pad_polygons, signed_distance_batch)
 from gaitstab_ros.types import GaitPhase, StabilityLabel
@@ -176,17 +176,15 @@ def ground_truth(traj: WalkTrajectory, t: np.ndarray, setup: SensorSetup) -> Gro
     vel_w = traj.com_vel_at(t)
     com = com_w - rol
     com_vel = vel_w - np.column_stack([rol_v, np.zeros_like(rol_v)])
-    xcom = extrapolated_com(com, vel_w, traj.com_height)
+    xcom = extrapolated_com(com, vel_w, body.com_height)
     bos_list = bases_of_support(phase, feet, heading, body.foot_length, body.foot_width)
     polys = pad_polygons(bos_list)
     margin = signed_distance_batch(com, polys)
     xmargin = signed_distance_batch(xcom, polys)
     label = label_frames(margin, phase, setup.thresholds, xcom_margin=xmargin)
-    events = traj.events_at(t)
-    label[(events & EVENT_FALL) > 0] = StabilityLabel.FALL_RISK  # a fall is Fall Risk to its end
     return GroundTruth(t, phase, shank, shank_vel, tilt, feet, heading, lift, com, com_vel,
                        np.hypot(vel_w[:, 0], vel_w[:, 1]), xcom, margin, xmargin, label, rol, rol_v,
-                       events, bos_list)
+                       traj.events_at(t), bos_list)
 
 
 def bases_of_support(phase: np.ndarray, feet: np.ndarray, heading: np.ndarray, foot_length: float,

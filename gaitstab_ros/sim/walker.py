@@ -1,38 +1,27 @@
-"""The walker: a person stepping behind a rollator, driven by real joint-angle gait cycles.
+"""The walker: a person stepping behind a rollator, with CoM dynamics coupled to foot placement.
 
 Model (world frame ``odom``: x along the corridor, y left, z up; the rollator drives along +x):
 
-* **Legs from real gait.** Each leg is a kinematic chain (pelvis, thigh, shank, foot; Winter's segment
-  lengths from body height, ``kinematics``) driven by a real gait cycle of joint angles (``gait_cycles``:
-  OpenSim's unimpaired ``normal`` cycle or one of the crouch cycles, or a blend of two). The cycle is
-  time-warped per stride (cadence, its variability, the double-support share of the profile), its sagittal
-  amplitudes are scaled per stride (step length) and its hip adduction is offset per step (step width); no
-  foot is ever placed freely.
-* **The body follows its feet.** The pelvis moves so that the loaded foot's lowest point (heel, ball or toe)
-  stays where it touches the floor: in single support the stance foot does not slide at all; in double
-  support the load passes from the trailing to the leading foot. So the hip–ankle distance never exceeds
-  thigh + shank, the CoM height follows the legs, and the shanks at any height move as the real leg's do.
-* **Trunk and CoM.** The trunk carries the cycle's pelvis and lumbar angles plus the profile's stoop and the
-  events' pitch and roll; the CoM is Winter's segmental CoM of the chain (``kinematics.segmental_com``).
-* **Rollator.** Pushed along by the hands at the user's usual distance (a smooth follower of the CoM: the
-  rollator does not pull the body, the body's own gait moves it); it coasts to a stop when released and
-  stops when the user falls onto it.
-* **Events** (Poisson rates per minute, ``_schedule_events``):
-  - *stumble*: the swing foot is caught (stall 0.12–0.25 s, foot fixed on the floor, knee by inverse
-    kinematics), the trunk pitches forward, the support leg rolls on over its forefoot; then a quick
-    recovery step of bounded length and speed (``RECOVERY_*``, after the trip-recovery literature) and, for a
-    share ``fall_share`` of them, a fall;
-  - *lurch*: a sideways loss of balance: the stance hip and the trunk are pushed sideways for 0.3–0.5 s,
-    the next step is a wide side step (or a fall);
-  - *freeze*: steps in place with small quick oscillations while the rollator goes on, the trunk bending
-    towards the handles;
-  - *release*: hands off the handles, hesitant short steps, the rollator coasts away, re-grasp;
-  - *fall* (after a failed recovery): both feet stay where they are, knees buckle and the trunk folds onto
-    the handles (0.8 s), the user rests on the rollator, then stands up (1.5 s) and walks on. Marked in
-    ``events`` with ``EVENT_FALL``: the labels stay Fall Risk over the whole fall.
+* **CoM**: linear inverted pendulum (LIPM) of length l = CoM height, c'' = w^2 (c - p) + a, w = sqrt(g/l), with
+  p the centre of pressure (CoP) and a the sum of the handles' support, slow random trunk sway and the
+  accelerations of pathological events. Integrated exactly over each 10 ms step (piecewise-constant p, a).
+* **CoP**: rolls from heel to forefoot of the stance foot in single support and moves from the trailing
+  forefoot to the leading heel during each double support.
+* **Foot placement**: when a foot lifts off, the walker predicts Hof's extrapolated CoM (XCoM,
+  the divergent component of the LIPM) at the planned heel strike and places the foot at a constant offset
+  from it (Hof 2008's foot-placement rule), plus step-to-step noise. The offsets adapt slowly so that the
+  habitual step length and width of the profile come out; ``placement_gain`` scales the corrective part
+  (under-stepping when < 1). Steps are limited in length and width, and a clipped step is followed by a
+  quicker one.
+* **Rollator**: driven forward by the user at the intended speed, keeping the usual distance; while the
+  hands are on the handles they pull the CoM towards its usual place relative to the rollator
+  (spring–damper, stiffening beyond 12 cm: the user braces on the handles) and carry a forward lean.
+* **Events** (Poisson, from the profile's rates): stumble (the swing foot catches for 0.1–0.25 s and lands
+  short, the body pitches forward), freeze (steps in place while the upper body and rollator go on),
+  release of the handles (a push backwards, hesitant steps, the rollator coasts away), lateral lurch.
 
-Safe and Fall Risk frames are *not* chosen here: apart from falls they follow from where the CoM goes
-relative to the feet (``gaitstab_ros.stability.margins``).
+Safe and Fall Risk frames are *not* chosen here: they follow from where the CoM goes relative to the feet
+(``gaitstab_ros.stability.margins``).
 """
 
 from __future__ import annotations
@@ -41,48 +30,60 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
-from gaitstab_ros.sim import kinematics as kin
-from gaitstab_ros.sim.gait_cycles import SIDE_ANGLES, GaitCycle, gait_cycle
-from gaitstab_ros.sim.profiles import Body, GaitProfile, Subject
-from gaitstab_ros.sim.scene import Rollator
+from gaitstab_ros.sim.profiles import Subject
 from gaitstab_ros.types import GaitPhase
 
 GRAVITY = 9.81
-DT = 0.01  # [s] sampling step of the walk
+DT = 0.01  # [s] integration step of the walker
 
 EVENT_STUMBLE = 1
 EVENT_FREEZE = 2
 EVENT_RELEASE = 4
 EVENT_LURCH = 8
-EVENT_FALL = 16
-EVENT_NAMES = {EVENT_STUMBLE: "stumble", EVENT_FREEZE: "freeze", EVENT_RELEASE: "release", EVENT_LURCH: "lurch",
-               EVENT_FALL: "fall"}
+EVENT_NAMES = {EVENT_STUMBLE: "stumble", EVENT_FREEZE: "freeze", EVENT_RELEASE: "release", EVENT_LURCH: "lurch"}
 
 LEFT, RIGHT = 0, 1
-SIDES = ("l", "r")           # index LEFT, RIGHT -> OpenSim suffix
-POINTS = ("hip", "knee", "ankle", "heel", "ball", "toe")
+_SIDE_SIGN = (1.0, -1.0)  # lateral sign of each foot: left +y, right -y
 
-# Trip recovery, after the trip-recovery literature (Eng, Winter & Patla 1994, Exp Brain Res 102:339-349;
-# Pavol et al. 2001, J Gerontol A 56:M428-M437; Pijnappels, Bobbert & van Dieen 2005, J Biomech 38:627-634):
-# the recovery foot lands 0.3-0.5 s after trip onset, with a step up to about one leg length; older adults
-# who fall take shorter, later recovery steps with more trunk flexion. (Values as ranges; the papers' tables
-# could not be re-checked here.)
-RECOVERY_TIME = (0.25, 0.38)       # [s] swing of the recovery step after the stall
-RECOVERY_MAX_STEP = 0.85           # [leg lengths] longest recovery step
-FOOT_SPEED_LIMIT = 4.5             # [m/s] peak foot speed a swing may reach (real peaks 3-5 m/s)
-FALL_COLLAPSE, FALL_STAND = 0.8, 1.5   # [s]
-FALL_REST = (2.0, 4.0)             # [s] resting on the rollator
-# The user keeps to the middle of the corridor: each step's width offset steers by this share of the
-# pelvis's lateral offset (at most LANE_MAX_SHIFT [m] per step).
-LANE_GAIN, LANE_MAX_SHIFT = 0.15, 0.02
-MIN_CLEARANCE = 0.012              # [m] at 1.65 m body height; real minimum toe clearance is 1-2 cm             # the grips stay within this share of the arm's length
+# The arms on the handles hold the body beyond this distance [m] from its usual place relative to the
+# rollator, with this stiffness [1/s^2] and damping [1/s]
+TETHER_SLACK = 0.25
+TETHER_STIFFNESS = 40.0
+TETHER_DAMPING = 6.0
+
+# The user keeps to the middle of the corridor (odom y = 0): each lateral foot-placement aim moves by this
+# share of the feet's lateral offset from it, at most LANE_MAX_SHIFT [m]. Without it the lateral position was
+# a random walk and the rollator strayed up to 0.95 m from the middle, through pillars and into the walls.
+LANE_GAIN = 0.1
+LANE_MAX_SHIFT = 0.03
+
+# Without the handles, beyond this CoM-CoP distance [m] the user grabs them again
+GRAB_DISTANCE = 0.45
+# A freeze ends when the CoM is this far [m] ahead of the leading foot
+FREEZE_BREAK = 0.45
+
+# CoP positions along the foot's long axis, as fractions of the foot length from its centre
+_COP_HEEL, _COP_TOE = -0.30, 0.35
+
+
+@dataclass
+class Placement:
+    """One foot contact: where the foot stands [m, rad] and when [s] it lands and lifts."""
+
+    x: float
+    y: float
+    heading: float
+    t_on: float
+    t_off: float = math.inf
+    clearance: float = 0.1       # peak ankle lift of the swing that brings the foot here [m]
+    stall_start: float = math.inf  # a trip froze the swing that brings the foot here from this time [s]
+    stall: float = 0.0             # ... for this long [s]
 
 
 @dataclass
 class Strike:
-    """One heel strike: which foot, when [s], and how long the double support after it lasts [s]."""
+    """One heel strike of the step schedule: which foot, when, and how long the double support lasts [s]."""
 
     side: int
     t: float
@@ -91,52 +92,37 @@ class Strike:
 
 @dataclass
 class WalkTrajectory:
-    """The walker's output, sampled every ``DT`` s in ``odom`` (metres, seconds, radians).
+    """The walker's output: CoM, rollator and event samples every ``DT`` s, and the feet's contacts.
 
-    ``points[name]`` (N, 3) for ``{hip,knee,ankle,heel,ball,toe}_{left,right}``, ``pelvis`` (hip-centre
-    midpoint), ``neck``, ``nose``, ``shoulder_{left,right}``; ``com3`` (N, 3) the segmental CoM; ``contact``
-    (N, 2) bool per [left, right] foot; ``trunk_pitch`` / ``trunk_roll`` (N,) [rad, + forward / + to the
-    left]. Evaluate at other times with the ``*_at`` methods (sensor stamps are not on the grid).
+    Sampled arrays have one row per time in ``t`` (world frame ``odom``). Evaluate anything at other times
+    with the ``*_at`` methods (sensor stamps are not on the grid).
     """
 
     subject: Subject
-    t: np.ndarray
-    points: dict
-    com3: np.ndarray
-    com_vel: np.ndarray          # (N, 2) [m/s] over the floor
-    trunk_pitch: np.ndarray
-    trunk_roll: np.ndarray
-    rollator: np.ndarray         # (N, 2) base_link origin in odom (heading 0)
+    t: np.ndarray                # (N,) [s]
+    com: np.ndarray              # (N, 2) CoM projection [m]
+    com_vel: np.ndarray          # (N, 2) [m/s]
+    rollator: np.ndarray         # (N, 2) base_link origin in odom [m] (the rollator keeps heading 0)
     rollator_vel: np.ndarray     # (N,) forward speed [m/s]
     hands_on: np.ndarray         # (N,) bool
+    lean: np.ndarray             # (N,) forward offset of the CoM carried by the handles [m]
     events: np.ndarray           # (N,) bit mask of EVENT_*
-    contact: np.ndarray          # (N, 2) bool
-    strikes: list = field(default_factory=list)
-    cycle: str = ""
+    placements: tuple[list[Placement], list[Placement]] = field(default_factory=lambda: ([], []))
+    strikes: list[Strike] = field(default_factory=list)
 
     @property
-    def com(self) -> np.ndarray:
-        return self.com3[:, :2]
+    def omega(self) -> float:
+        return math.sqrt(GRAVITY / self.subject.body.com_height)
 
-    @property
-    def com_height(self) -> float:
-        """Mean CoM height [m]: the inverted-pendulum length for Hof's XCoM."""
-        return float(np.mean(self.com3[:, 2]))
-
+    # -- sampled signals at arbitrary times -----------------------------------------------------------
     def _interp(self, arr: np.ndarray, t) -> np.ndarray:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         if arr.ndim == 1:
             return np.interp(t, self.t, arr)
         return np.stack([np.interp(t, self.t, arr[:, j]) for j in range(arr.shape[1])], axis=-1)
 
-    def point_at(self, name: str, t) -> np.ndarray:
-        return self._interp(self.points[name], t)
-
     def com_at(self, t) -> np.ndarray:
         return self._interp(self.com, t)
-
-    def com3_at(self, t) -> np.ndarray:
-        return self._interp(self.com3, t)
 
     def com_vel_at(self, t) -> np.ndarray:
         return self._interp(self.com_vel, t)
@@ -147,8 +133,8 @@ class WalkTrajectory:
     def rollator_vel_at(self, t) -> np.ndarray:
         return self._interp(self.rollator_vel, t)
 
-    def trunk_pitch_at(self, t) -> np.ndarray:
-        return self._interp(self.trunk_pitch, t)
+    def lean_at(self, t) -> np.ndarray:
+        return self._interp(self.lean, t)
 
     def _nearest(self, arr: np.ndarray, t) -> np.ndarray:
         idx = np.clip(np.searchsorted(self.t, np.atleast_1d(t) - DT / 2), 0, len(self.t) - 1)
@@ -160,14 +146,9 @@ class WalkTrajectory:
     def events_at(self, t) -> np.ndarray:
         return self._nearest(self.events, t)
 
-    def contact_at(self, t) -> np.ndarray:
-        return self._nearest(self.contact, t)
-
+    # -- gait phase -----------------------------------------------------------------------------------
     def phase_at(self, t) -> np.ndarray:
-        """Ground-truth ``GaitPhase`` values (uint8) at ``t`` from the foot contacts.
-
-        A double support is named after the foot whose heel strike began it.
-        """
+        """Ground-truth ``GaitPhase`` values (uint8) at times ``t`` from the contact schedule."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         ts = np.array([s.t for s in self.strikes])
         i = np.clip(np.searchsorted(ts, t, side="right") - 1, 0, len(ts) - 1)
@@ -178,18 +159,50 @@ class WalkTrajectory:
                          np.where(ds, GaitPhase.RIGHT_DOUBLE_SUPPORT, GaitPhase.RIGHT_STANCE_LEFT_SWING))
         return phase.astype(np.uint8)
 
-    def foot_at(self, side: int, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One foot at ``t``: centre (M, 2) [m] (midway heel-toe), heading (M,) [rad], sole lift (M,) [m]."""
-        s = ("left", "right")[side]
-        heel, ball, toe = (self.point_at(f"{p}_{s}", t) for p in ("heel", "ball", "toe"))
-        centre = (heel[:, :2] + toe[:, :2]) / 2
-        heading = np.arctan2(toe[:, 1] - heel[:, 1], toe[:, 0] - heel[:, 0])
-        lift = np.maximum(np.minimum(np.minimum(heel[:, 2], ball[:, 2]), toe[:, 2]), 0.0)
-        return centre, heading, lift
+    # -- feet -----------------------------------------------------------------------------------------
+    def foot_at(self, side: int, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One foot at times ``t``: centre (M, 2) [m], heading (M,) [rad], sole lift (M,) [m], in stance (M,).
+
+        In swing the foot follows a minimum-jerk path between its contacts, lifted by ``clearance`` sin(pi s).
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        pl = self.placements[side]
+        t_on = np.array([p.t_on for p in pl])
+        t_off = np.array([p.t_off for p in pl])
+        xyh = np.array([[p.x, p.y, p.heading] for p in pl])
+        i = np.clip(np.searchsorted(t_on, t, side="right") - 1, 0, len(pl) - 1)
+        j = np.minimum(i + 1, len(pl) - 1)
+        stance = (t < t_off[i]) | (j == i)
+        # swing progress in [0, 1], with a trip's stall cut out of the clock
+        start, end = t_off[i], t_on[j]
+        stall0 = np.array([p.stall_start for p in pl])[j]
+        stall = np.array([p.stall for p in pl])[j]
+        moving = (t - start) - np.clip(t - stall0, 0.0, stall)
+        dur = np.maximum(end - start - stall, 1e-6)
+        s = np.clip(np.where(stance, 0.0, moving / dur), 0.0, 1.0)
+        sh = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)  # minimum jerk
+        a, b = xyh[i], xyh[j]
+        dh = (b[:, 2] - a[:, 2] + math.pi) % (2 * math.pi) - math.pi
+        centre = a[:, :2] + sh[:, None] * (b[:, :2] - a[:, :2])
+        heading = a[:, 2] + sh * dh
+        clearance = np.array([p.clearance for p in pl])[j]
+        lift = np.where(stance, 0.0, clearance * np.sin(np.pi * s))
+        return centre, heading, lift, stance
+
+    def heel_rise_at(self, side: int, t) -> np.ndarray:
+        """Heel lift [m] of a stance foot in its last double support (push-off), 0 otherwise."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        pl = self.placements[side]
+        t_off = np.array([p.t_off for p in pl])
+        t_on = np.array([p.t_on for p in pl])
+        i = np.clip(np.searchsorted(t_on, t, side="right") - 1, 0, len(pl) - 1)
+        lead = 0.18  # [s] the heel rises over the last part of stance
+        u = np.clip((t - (t_off[i] - lead)) / lead, 0.0, 1.0)
+        return np.where(t < t_off[i], 0.05 * u, 0.0)
 
 
 # ----------------------------------------------------------------------------------------------------------
-# Events
+# Event schedule
 # ----------------------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class _Event:
@@ -197,665 +210,411 @@ class _Event:
     t0: float
     duration: float
     sign: float = 1.0
-    fall: bool = False
 
 
-def _schedule_events(p: GaitProfile, t_start: float, t_end: float, rng: np.random.Generator) -> list[_Event]:
-    """Non-overlapping events from the profile's Poisson rates, at least 2 s apart (6 s after a fall)."""
+def _schedule_events(subject: Subject, t_start: float, t_end: float, rng: np.random.Generator) -> list[_Event]:
+    """Non-overlapping pathological events from the profile's Poisson rates, at least 1.5 s apart."""
+    p = subject.profile
     kinds = [(EVENT_STUMBLE, p.stumble_rate, (0.12, 0.25)), (EVENT_FREEZE, p.freeze_rate, p.freeze_duration),
-             (EVENT_RELEASE, p.release_rate, p.release_duration), (EVENT_LURCH, p.lurch_rate, (0.3, 0.5))]
+             (EVENT_RELEASE, p.release_rate, p.release_duration), (EVENT_LURCH, p.lurch_rate, (0.25, 0.4))]
     cand: list[_Event] = []
     for kind, rate, (dmin, dmax) in kinds:
         if rate <= 0:
             continue
         n = rng.poisson(rate * (t_end - t_start) / 60.0)
         for t0 in np.sort(rng.uniform(t_start, t_end, size=n)):
-            fall = kind in (EVENT_STUMBLE, EVENT_LURCH) and rng.random() < p.fall_share
-            cand.append(_Event(kind, float(t0), float(rng.uniform(dmin, dmax)), float(rng.choice([-1.0, 1.0])),
-                               bool(fall)))
+            cand.append(_Event(kind, float(t0), float(rng.uniform(dmin, dmax)), float(rng.choice([-1.0, 1.0]))))
     cand.sort(key=lambda e: e.t0)
     out: list[_Event] = []
     busy_until = -math.inf
     for e in cand:
         if e.t0 >= busy_until:
             out.append(e)
-            busy_until = e.t0 + e.duration + (8.0 if e.fall else 2.0)
+            busy_until = e.t0 + e.duration + 1.5
     return out
-
-
-# ----------------------------------------------------------------------------------------------------------
-# The gait cycle of a profile
-# ----------------------------------------------------------------------------------------------------------
-class _Cycle:
-    """The profile's gait cycle (a blend of two real cycles) with its contact timing and natural step."""
-
-    def __init__(self, p: GaitProfile, body: Body):
-        a = gait_cycle(p.cycle)
-        b = gait_cycle(p.cycle_blend_with) if p.cycle_blend > 0 else a
-        w = p.cycle_blend
-        self.coef = {k: (1 - w) * a.coef[k] + w * b.coef[k] for k in a.coef}
-        self.name = p.cycle if w == 0 else f"{p.cycle}+{w:.2f}*{p.cycle_blend_with}"
-        self.body, self.p = body, p
-        phi = np.linspace(0.0, 1.0, 400, endpoint=False)
-        legs = self.legs(phi, phi, 1.0, (0.0, 0.0))
-        # stance = the foot moves backwards relative to the pelvis (robust for crouch cycles too)
-        self.stance_phase = []
-        for leg in legs:
-            vx = np.gradient(np.unwrap(leg.ankle[:, 0]))
-            back = vx < 0
-            on = np.flatnonzero(back & ~np.roll(back, 1))
-            off = np.flatnonzero(~back & np.roll(back, 1))
-            # the longest backward run is the stance
-            runs = [((o2 - o1) % len(phi), o1, o2) for o1 in on for o2 in off]
-            best = max(((((o2 - o1) % len(phi)), o1, o2) for o1 in on for o2 in off if (o2 - o1) % len(phi) > 0),
-                       default=(0, 0, 0))
-            self.stance_phase.append((phi[best[1]], phi[best[2]]))
-            del runs
-        (l_on, l_off), (r_on, r_off) = self.stance_phase
-        # express contacts relative to the right heel strike of the cycle
-        self.r_on, self.r_off, self.l_on, self.l_off = r_on, r_off, l_on, l_off
-        # natural step length and width of the cycle at this body (heels at the strikes)
-        hs_r = legs[RIGHT].heel[int(round(r_on * len(phi))) % len(phi)]
-        lft_at_r = legs[LEFT].heel[int(round(r_on * len(phi))) % len(phi)]
-        hs_l = legs[LEFT].heel[int(round(l_on * len(phi))) % len(phi)]
-        rgt_at_l = legs[RIGHT].heel[int(round(l_on * len(phi))) % len(phi)]
-        self.step_length = 0.5 * ((hs_r[0] - lft_at_r[0]) + (hs_l[0] - rgt_at_l[0]))
-        self.step_width = 0.5 * ((lft_at_r[1] - hs_r[1]) + (hs_l[1] - rgt_at_l[1]))
-        # double support in the cycle's phase: after the right strike until the left toe-off, and after the
-        # left strike until the right toe-off
-        self.ds_r = (l_off - r_on) % 1.0
-        self.ds_l = (r_off - l_on) % 1.0
-        self.l_hs = (l_on - r_on) % 1.0
-
-    def angle(self, name: str, phi: np.ndarray) -> np.ndarray:
-        from gaitstab_ros.sim.gait_cycles import fourier_eval
-        return fourier_eval(self.coef[name], phi)
-
-    def legs(self, phi_l: np.ndarray, phi_r: np.ndarray, amp, add_off, flex_off=(0.0, 0.0), knee_gain=1.0,
-             extra=None) -> tuple[kin.LegPoints, kin.LegPoints]:
-        """Both legs relative to the pelvis origin at phases ``phi_l``/``phi_r`` [cycles] with the sagittal
-        amplitude factor ``amp`` (scalar or (N,)), hip adduction offsets ``add_off`` [rad] per leg (+ moves
-        the foot outwards), hip flexion offsets and a knee-flexion gain."""
-        body, p = self.body, self.p
-        amp = np.broadcast_to(np.asarray(amp, float), np.shape(phi_r))
-        phi_mid = phi_r
-        rp = kin.pelvis_rotation(self._scaled("pelvis_tilt", phi_mid, amp),
-                                 self.angle("pelvis_list", phi_mid) * amp,
-                                 self.angle("pelvis_rotation", phi_mid) * amp)
-        out = []
-        for side, phi in ((LEFT, phi_l), (RIGHT, phi_r)):
-            s = SIDES[side]
-            flex = self._scaled(f"hip_flexion_{s}", phi, amp) + np.asarray(flex_off[side])
-            add = self.angle(f"hip_adduction_{s}", phi) - np.asarray(add_off[side])
-            rot = self.angle(f"hip_rotation_{s}", phi)
-            kg = np.sqrt(amp) * knee_gain
-            knee = self._scaled(f"knee_angle_{s}", phi, kg)
-            ankle = self._scaled(f"ankle_angle_{s}", phi, amp)
-            if extra is not None:
-                flex = flex + extra.get(f"flex_{s}", 0.0)
-                add = add + extra.get(f"add_{s}", 0.0)
-                knee = knee + extra.get(f"knee_{s}", 0.0)
-            out.append(kin.leg_points(body, rp, s, flex, add, rot, knee, ankle, p.toe_out))
-        return out[LEFT], out[RIGHT]
-
-    def _scaled(self, name: str, phi, gain) -> np.ndarray:
-        m = self.coef[name][0]
-        return m + np.asarray(gain) * (self.angle(name, phi) - m)
-
-    def warp(self, u: np.ndarray, ds_share: float) -> np.ndarray:
-        """Cycle phase [cycles] of the clock phase ``u`` (fractional part used) that gives the double supports
-        a share ``ds_share`` of the stride (monotone C1 warp through the contact events)."""
-        d = ds_share / 2
-        a, b = self.ds_r, self.l_hs
-        c = (self.l_hs + self.ds_l)
-        knots_u = np.array([0.0, d, 0.5, 0.5 + d, 1.0])
-        knots_p = np.array([0.0, a, b, c, 1.0])
-        f = PchipInterpolator(knots_u, knots_p)
-        frac = u - np.floor(u)
-        return self.r_on + f(frac)
 
 
 # ----------------------------------------------------------------------------------------------------------
 # Simulation
 # ----------------------------------------------------------------------------------------------------------
-def _smooth(x: np.ndarray, width_s: float) -> np.ndarray:
-    """Moving average over ``width_s`` seconds (edges held), for the per-stride parameter series."""
-    n = max(int(round(width_s / DT)), 1)
-    if n <= 1:
-        return x
-    k = np.ones(n) / n
-    pad = np.concatenate([np.full(n, x[0]), x, np.full(n, x[-1])])
-    return np.convolve(pad, k, mode="same")[n:-n]
+def _xcom_after(xi0, p0, p1, duration: float, w: float):
+    """XCoM after ``duration`` with the CoP moving linearly from p0 to p1 (xi' = w (xi - p)); scalars or arrays."""
+    e = math.exp(w * duration)
+    pdot = (p1 - p0) / max(duration, 1e-6)
+    return p1 + (xi0 - p0) * e - pdot * (e - 1.0) / w
 
 
-def _bump(t: np.ndarray, t0: float, rise: float, hold: float, fall: float) -> np.ndarray:
-    """0 -> 1 over ``rise`` s from ``t0`` (smoothstep), held for ``hold`` s, back to 0 over ``fall`` s."""
-    u1 = np.clip((t - t0) / max(rise, 1e-6), 0.0, 1.0)
-    u2 = np.clip((t - (t0 + rise + hold)) / max(fall, 1e-6), 0.0, 1.0)
-    s = lambda u: u * u * (3 - 2 * u)  # noqa: E731
-    return s(u1) * (1.0 - s(u2))
+def steady_orbit(L: float, W: float, T: float, D: float, foot_length: float, w: float,
+                 toe_out: float = 0.0) -> dict[str, float]:
+    """The periodic LIPM orbit of steady gait (steps of length L, width W, time T, double support D).
+
+    In each step the CoP moves from the trailing forefoot to the leading heel during double support, then
+    from heel to forefoot (feet turned out by ``toe_out``). The XCoM maps are linear, so the orbit has a
+    closed form (sagittal: repeats one step ahead; lateral: mirrored between feet W apart). Returns the
+    XCoM at a left heel strike with the left foot at (0, W/2) (``xi_x``, ``xi_y``) and the XCoM relative to
+    the stance foot at the end of its double support, ``b_x`` forward and ``b_y`` outward [m]: the aim of
+    ``_place_foot``.
+    """
+    ch, sh = math.cos(toe_out), math.sin(toe_out)
+    hx, tx = _COP_HEEL * foot_length * ch, _COP_TOE * foot_length * ch
+    hy, ty = _COP_HEEL * foot_length * sh, _COP_TOE * foot_length * sh  # outward shifts of heel / toe
+    S = T - D
+
+    def xi_end(xi0, p0, p1, p2, p3):
+        return _xcom_after(_xcom_after(xi0, p0, p1, D, w), p2, p3, S, w)
+
+    beta = xi_end(0.0, -L + tx, hx, hx, tx)
+    alpha = xi_end(1.0, -L + tx, hx, hx, tx) - beta
+    e = (L - beta) / (alpha - 1.0)  # xi(T) = L + e: the orbit repeats one step ahead
+    # lateral, left stance foot at +W/2, trailing right foot at -W/2 (its toe turned out to -y)
+    yl_h, yl_t, yr_t = W / 2 + hy, W / 2 + ty, -W / 2 - ty
+    by = xi_end(0.0, yr_t, yl_h, yl_h, yl_t)
+    ay = xi_end(1.0, yr_t, yl_h, yl_h, yl_t) - by
+    z = -by / (ay + 1.0)  # xi_y(T) = -xi_y(0): mirror image on the other foot
+    b_x = _xcom_after(e, -L + tx, hx, D, w)
+    b_y = _xcom_after(z, yr_t, yl_h, D, w) - W / 2
+    return {"xi_x": float(e), "xi_y": float(z), "b_x": float(b_x), "b_y": float(b_y)}
+
+
+def _place_foot(xi_strike: float, toe: float, b: float, heel_offset: float, D: float, w: float) -> float:
+    """Foot position (one axis) that puts the XCoM at ``b`` from it when the next double support ends.
+
+    The XCoM is ``xi_strike`` at heel strike; during the double support (``D`` s) the CoP moves from the
+    stance foot's forefoot ``toe`` to the new foot's heel (new foot + ``heel_offset``). Solving the linear
+    XCoM map for the new foot makes the rule dead-beat: whatever the XCoM at heel strike, it is back at
+    ``b`` from the new foot once the weight has moved onto it (Hof 2008's constant-offset rule, applied to
+    the end of the weight transfer).
+    """
+    E = math.exp(w * D)
+    kappa = (E - 1.0) / (w * D)
+    return (heel_offset * (1.0 - kappa) + (xi_strike - toe) * E + toe * kappa - b) / kappa
+
+
+def _xcom_for_foot(foot: float, toe: float, b: float, heel_offset: float, D: float, w: float) -> float:
+    """Inverse of ``_place_foot``: the heel-strike XCoM for which ``foot`` is the right place."""
+    E = math.exp(w * D)
+    kappa = (E - 1.0) / (w * D)
+    return (kappa * foot + b - heel_offset * (1.0 - kappa) - toe * kappa) / E + toe
+
+
+def _tether_pull(dx: float, dy: float, vx_rel: float, vy_rel: float) -> tuple[float, float]:
+    """Acceleration [m/s^2] of the arms on the handles on a CoM ``dx``, ``dy`` [m] from its usual place relative
+    to the rollator, moving at ``vx_rel``, ``vy_rel`` [m/s] relative to it: a stiff, damped tether beyond
+    ``TETHER_SLACK``, nothing within it."""
+    fx = fy = 0.0
+    if abs(dx) > TETHER_SLACK:
+        fx = -TETHER_STIFFNESS * (dx - math.copysign(TETHER_SLACK, dx)) - TETHER_DAMPING * vx_rel
+    if abs(dy) > TETHER_SLACK:
+        fy = -TETHER_STIFFNESS * (dy - math.copysign(TETHER_SLACK, dy)) - TETHER_DAMPING * vy_rel
+    return fx, fy
+
+
+def _lipm_advance(c: float, v: float, e: float, w: float, ch: float, sh: float) -> tuple[float, float]:
+    """Exact LIPM step of one axis: CoM ``c`` and velocity ``v`` about the fixed point ``e`` (the CoP shifted by
+    the other accelerations, ``p - a / w^2``); ``ch``, ``sh`` are cosh and sinh of ``w`` times the step."""
+    d = c - e
+    return e + d * ch + v * sh / w, d * w * sh + v * ch
+
+
+class _Walker:
+    """The integration loop of ``simulate_walk`` (scalar Python for speed: 100 state updates per second)."""
+
+    def __init__(self, subject: Subject, rng: np.random.Generator, t0: float, laser_x: float):
+        self.s = subject
+        self.p = p = subject.profile
+        self.rng = rng
+        b = subject.body
+        self.fl, self.fw = b.foot_length, b.foot_width
+        self.T_nom, self.L_nom, self.W_nom = p.step_time, p.step_length, p.step_width
+        self.L_max, self.L_min = 1.0 * b.leg_length, -0.3
+        self.W_min, self.W_max = 0.6 * b.foot_width, 0.5
+        self.com_rel = laser_x - p.distance  # usual CoM x in base_link [m]
+        w_free = math.sqrt(GRAVITY / b.com_height)
+        # weight carried by the arms on the handles does not topple the body: a slower pendulum.
+        # Keys: "held" (hands on the handles), "free" (hands off).
+        D_nom = p.double_support * self.T_nom
+        self.aims = {}
+        for held, share in (("held", p.arm_support), ("free", 0.0)):
+            w = w_free * math.sqrt(1.0 - share)
+            orb = steady_orbit(self.L_nom, self.W_nom, self.T_nom, D_nom, self.fl, w, p.toe_out)
+            b_a = steady_orbit(self.L_nom + 0.1, self.W_nom, self.T_nom, D_nom, self.fl, w, p.toe_out)["b_x"]
+            b1 = (b_a - orb["b_x"]) / 0.1  # the sagittal aim is linear in the step length: b0 + b1 L
+            self.aims[held] = (w, orb["b_x"] - b1 * self.L_nom, b1, orb["b_y"], orb)
+        # start on the orbit: left heel strike at (0, W/2), moving at the nominal speed, hands on
+        w, *_, orb = self.aims["held"]
+        h_l, h_r = p.toe_out, -p.toe_out
+        self.heading = (h_l, h_r)
+        xl, yl = 0.0, self.W_nom / 2
+        self.placements = ([Placement(xl, yl, h_l, t0, clearance=p.foot_clearance)],
+                           [Placement(xl - self.L_nom, -yl, h_r, t0 - self.T_nom, clearance=p.foot_clearance)])
+        self.hands_on = True
+        self.grip = "held"
+        self.lean = p.lean
+        xi_x, xi_y = xl + orb["xi_x"] + self.lean, orb["xi_y"]
+        self.vx, self.vy = p.speed, 0.0
+        self.cx, self.cy = xi_x - self.vx / w, xi_y - self.vy / w
+        self.strikes = [Strike(RIGHT, t0 - self.T_nom, D_nom), Strike(LEFT, t0, D_nom)]
+        self.stance, self.t_hs, self.T_cur, self.ds_cur = LEFT, t0, self.T_nom, D_nom
+        self.planned = False
+        self.next_T, self.next_D = self.T_nom, D_nom
+        self.target = (xi_x + self.L_nom, -xi_y)  # XCoM wanted at the next heel strike
+        self.quick_next = False
+        self.rx, self.ry = self.cx - self.com_rel, 0.0  # rollator (base_link origin) in odom
+        self.rv = p.speed
+        self.regrasp_from = math.inf
+        self.trip_push_until = -math.inf
+        self.pending_trip: _Event | None = None
+        self.freeze_broken = False
+        self.tether_offset = 0.0
+
+    # -- helpers --------------------------------------------------------------------------------------
+    def _cop(self, pl: Placement, frac: float) -> tuple[float, float]:
+        """A point on a foot's long axis, ``frac`` foot lengths from its centre, shifted by the lean."""
+        return (pl.x + math.cos(pl.heading) * frac * self.fl + self.lean,
+                pl.y + math.sin(pl.heading) * frac * self.fl)
+
+    def _predict_xcom(self, T: float, hx: float, hy: float, tx: float, ty: float, w: float) -> tuple[float, float]:
+        """XCoM [m, odom] after ``T`` s of single support, the CoP rolling from (hx, hy) to (tx, ty), with the
+        handles' tether acting as in ``step`` (the rollator keeps its speed).
+
+        The swing is planned with this look-ahead while the hands are on the handles: a walker that ignored
+        the tether aimed its steps at where the body would have fallen, not where the arms held it, so
+        after a trip it took 0.9 m lunges, then backward steps, for five or more steps; braced on the
+        handles the recovery takes two or three. Forces the walker cannot foresee (sway, pushes) are not
+        in it.
+        """
+        cx, cy, vx, vy, rx = self.cx, self.cy, self.vx, self.vy, self.rx
+        n = max(int(round(T / DT)), 1)
+        h = T / n
+        ch, sh = math.cosh(w * h), math.sinh(w * h)
+        for k in range(n):
+            u = (k + 0.5) / n
+            px, py = hx + u * (tx - hx), hy + u * (ty - hy)
+            rx += self.rv * h
+            fx, fy = _tether_pull(cx - (rx + self.com_rel + self.tether_offset), cy - self.ry, vx - self.rv, vy)
+            cx, vx = _lipm_advance(cx, vx, px - fx / (w * w), w, ch, sh)
+            cy, vy = _lipm_advance(cy, vy, py - fy / (w * w), w, ch, sh)
+        return cx + vx / w, cy + vy / w
+
+    def _plan_swing(self, t: float, v_user: float, freezing: bool, releasing: bool, ax: float, ay: float) -> None:
+        """Lift-off of the swing foot: choose where and when it lands (Hof's XCoM foot-placement rule).
+
+        The plan uses the LIPM and, with the hands on the handles, their tether (``_predict_xcom``): pushes
+        and sway that come later are corrected by the ankle and by the next step (planning with the
+        accelerations felt at lift-off made the steps needlessly irregular).
+        """
+        p, rng = self.p, self.rng
+        w, b0, b1, b_y, _ = self.aims[self.grip]
+        sx = sy = 0.0
+        swing = 1 - self.stance
+        stance_pl = self.placements[self.stance][-1]
+        self.placements[swing][-1].t_off = t
+        T_swing = max(self.t_hs + self.T_cur - t, 0.05)
+        T_next = self.T_nom * (1.0 + p.cv_step_time * rng.standard_normal())
+        T_next = min(max(T_next, 0.5 * self.T_nom), 1.5 * self.T_nom)
+        if self.quick_next:
+            T_next = min(T_next, 0.6 * self.T_nom)  # a recovery step after a clipped one comes sooner
+        if freezing:
+            T_next = 0.45 * self.T_nom
+        D = (0.5 if freezing else p.double_support) * T_next
+        hx, hy = self._cop(stance_pl, _COP_HEEL)
+        tx, ty = self._cop(stance_pl, _COP_TOE)
+        hx, hy, tx, ty = hx - sx, hy - sy, tx - sx, ty - sy
+        if self.hands_on:  # the arms on the handles brace the body: plan with their pull
+            xi_x, xi_y = self._predict_xcom(T_swing, hx, hy, tx, ty, w)
+        else:
+            xi_x = _xcom_after(self.cx + self.vx / w, hx, tx, T_swing, w)
+            xi_y = _xcom_after(self.cy + self.vy / w, hy, ty, T_swing, w)
+        s = _SIDE_SIGN[swing]
+        h_new = self.heading[swing]
+        heel = _COP_HEEL * self.fl * math.cos(h_new) + self.lean - sx
+        heel_y = _COP_HEEL * self.fl * math.sin(h_new) - sy
+        L_want = v_user * self.T_nom
+        # aim of steady gait at the intended step length; the lean shifts every CoP (see _cop), and with
+        # it the whole orbit, so the aim moves with it
+        b_x = b0 + b1 * L_want + self.lean
+        rule_L = _place_foot(xi_x, tx, b_x, heel, D, w) - stance_pl.x
+        # keep to the lane: steer by where the feet are (the CoM sways from side to side within each step)
+        lane = 0.5 * (stance_pl.y + self.placements[swing][-1].y)
+        b_lat = s * b_y - min(max(LANE_GAIN * lane, -LANE_MAX_SHIFT), LANE_MAX_SHIFT)
+        rule_W = s * (_place_foot(xi_y, ty, b_lat, heel_y, D, w) - stance_pl.y)
+        L = L_want + p.placement_gain * (rule_L - L_want) + self.L_nom * p.cv_step_length * rng.standard_normal()
+        W = self.W_nom + p.placement_gain * (rule_W - self.W_nom) + p.sd_step_width * rng.standard_normal()
+        clearance, stall0, stall = p.foot_clearance, math.inf, 0.0
+        if freezing:  # steps in place, quick and shallow: the feet no longer follow the CoM
+            L, W, clearance = 0.03 * rng.standard_normal(), self.W_nom, 0.02
+        elif releasing:
+            L *= 0.6  # hesitant steps without the handles
+        if self.pending_trip is not None and not freezing:
+            # the swing foot catches: it stalls, lands short and late; the body pitches forward
+            stall = self.pending_trip.duration
+            stall0 = t + 0.35 * T_swing
+            self.trip_push_until = stall0 + stall + 0.1
+            prev_x = self.placements[swing][-1].x - stance_pl.x
+            L = prev_x + rng.uniform(0.3, 0.6) * (L - prev_x)
+            clearance *= 0.6
+            self.pending_trip = None
+        clipped = not (self.L_min <= L <= self.L_max and self.W_min <= W <= self.W_max)
+        L = min(max(L, self.L_min), self.L_max)
+        W = min(max(W, self.W_min), self.W_max)
+        land = self.t_hs + self.T_cur + stall
+        new = Placement(stance_pl.x + L, stance_pl.y + s * W, self.heading[swing], land,
+                        clearance=clearance, stall_start=stall0, stall=stall)
+        self.placements[swing].append(new)
+        # the XCoM at heel strike that suits where the foot actually lands: the ankle works towards it
+        self.target = (_xcom_for_foot(new.x, tx, b_x, heel, D, w),
+                       _xcom_for_foot(new.y, ty, b_lat, heel_y, D, w))
+        self.quick_next = clipped
+        self.next_T, self.next_D = T_next, D
+        self.planned = True
+
+    # -- one time step --------------------------------------------------------------------------------
+    def step(self, t: float, active: _Event | None, ou: list) -> tuple:
+        p = self.p
+        if active is None or active.kind != EVENT_FREEZE:
+            self.freeze_broken = False
+        elif self.freeze_broken:
+            active = None
+        freezing = active is not None and active.kind == EVENT_FREEZE
+        releasing = active is not None and active.kind == EVENT_RELEASE
+        flags = active.kind if active is not None else 0
+        if self.pending_trip is not None or t < self.trip_push_until:
+            flags |= EVENT_STUMBLE
+
+        # intended speed and the rollator
+        dev_x = (self.rx + self.com_rel) - self.cx  # > 0: the rollator is further ahead than usual
+        if freezing:
+            v_push, v_user = p.speed * math.exp(-(t - active.t0) / 0.8), 0.0
+        elif releasing:
+            v_push, v_user = 0.0, 0.5 * p.speed
+        else:
+            v_push, v_user = p.speed, p.speed + min(max(0.8 * dev_x, -0.3), 0.4)
+        if not self.hands_on and t >= self.regrasp_from and (abs(dev_x) < 0.15 or t > self.regrasp_from + 4.0):
+            self.hands_on, self.regrasp_from = True, math.inf
+        if self.hands_on:
+            # the user pushes the rollator at the intended speed, keeping the usual distance (not while frozen)
+            keep = 0.0 if freezing else min(max(-dev_x, -0.3), 0.5)
+            self.rv += (v_push + keep - self.rv) * DT / 0.3
+        else:
+            self.rv -= self.rv * DT / 2.0  # coasting to a stop
+        self.rv = max(self.rv, 0.0)
+        self.rx += self.rv * DT
+        self.ry += (self.cy - self.ry) * DT / 3.0  # the user steers the rollator along
+        self.lean = p.lean if self.hands_on else 0.0
+        self.grip = "held" if self.hands_on else "free"
+        w = self.aims[self.grip][0]
+
+        # accelerations other than gravity about the CoP: trunk sway, events, bracing on the handles
+        ax, ay = ou[0] * p.ap_force, ou[1] * p.sway_force
+        tx_ = ty_ = 0.0  # the tether's pull (the swing plan looks ahead with it: _predict_xcom)
+        if self.hands_on:
+            # far from its usual place the body is held by the arms on the rollator: a stiff, damped tether
+            # beyond TETHER_SLACK
+            self.tether_offset -= self.tether_offset * DT / 2.0
+            tx_, ty_ = _tether_pull(self.cx - (self.rx + self.com_rel + self.tether_offset), self.cy - self.ry,
+                                    self.vx - self.rv, self.vy)
+        if t < self.trip_push_until:
+            ax += p.stumble_push
+        if active is not None and active.kind == EVENT_LURCH:
+            ay += active.sign * p.lurch_push
+        if releasing and t - active.t0 < 0.4:
+            ax -= p.release_push
+
+        # step schedule: lift-off (plan the landing), heel strike
+        if not self.planned and t >= self.t_hs + self.ds_cur:
+            self._plan_swing(t, v_user, freezing, releasing, ax, ay)
+        swing = 1 - self.stance
+        if self.planned and t >= self.placements[swing][-1].t_on:
+            self.t_hs = self.placements[swing][-1].t_on
+            self.stance = swing
+            self.T_cur, self.ds_cur = self.next_T, self.next_D
+            self.strikes.append(Strike(self.stance, self.t_hs, self.ds_cur))
+            self.planned = False
+
+        # centre of pressure (with the lean carried by the handles, see _cop)
+        lead = self.placements[self.stance][-1]
+        if not self.planned:  # double support: from the trailing forefoot to the leading heel
+            trail = self.placements[1 - self.stance][-1]
+            u = min(max((t + 0.5 * DT - self.t_hs) / max(self.ds_cur, 1e-6), 0.0), 1.0)
+            ax0, ay0 = self._cop(trail, _COP_TOE)
+            bx0, by0 = self._cop(lead, _COP_HEEL)
+            px, py = ax0 + u * (bx0 - ax0), ay0 + u * (by0 - ay0)
+        else:  # single support: heel-to-toe roll, shifted by the ankle towards the XCoM target
+            t_on = self.placements[swing][-1].t_on
+            rem = max(t_on - t, 1e-3)
+            dur = max(t_on - (self.t_hs + self.ds_cur), 1e-3)
+            u = min(max(1.0 - (rem - 0.5 * DT) / dur, 0.0), 1.0)
+            frac = _COP_HEEL + (_COP_TOE - _COP_HEEL) * u
+            px, py = self._cop(lead, frac)
+            tx, ty = self._cop(lead, _COP_TOE)
+            E = math.exp(w * rem) - 1.0
+            sx, sy = ax / (w * w), ay / (w * w)  # the ankle reacts to what the body feels now
+            dxw = (_xcom_after(self.cx + self.vx / w, px - sx, tx - sx, rem, w) - self.target[0]) / E
+            dyw = (_xcom_after(self.cy + self.vy / w, py - sy, ty - sy, rem, w) - self.target[1]) / E
+            c, s = math.cos(lead.heading), math.sin(lead.heading)
+            along, across = c * dxw + s * dyw, -s * dxw + c * dyw
+            reach = p.ankle_control * (0.4 if releasing else 1.0)  # unsure without the handles
+            along = min(max(along, (-0.45 * reach - frac) * self.fl), (0.45 * reach - frac) * self.fl)
+            across = min(max(across, -0.4 * reach * self.fw), 0.4 * reach * self.fw)
+            px += c * along - s * across
+            py += s * along + c * across
+
+        # far off balance without the handles, the user grabs them again if they are within reach
+        if not self.hands_on and math.hypot(self.cx - px, self.cy - py) > GRAB_DISTANCE:
+            self.hands_on, self.regrasp_from = True, math.inf
+            self.tether_offset = self.cx - (self.rx + self.com_rel)  # held where caught, not yanked
+        # a freeze cannot outlast the body running ahead of the feet: the user has to step
+        if freezing and self.cx - lead.x > FREEZE_BREAK:
+            self.freeze_broken = True
+
+        rec = (self.cx, self.cy, self.vx, self.vy, self.rx, self.ry, self.rv, self.hands_on, self.lean, flags)
+        # exact LIPM update with the CoP and accelerations held over DT
+        ch, sh = math.cosh(w * DT), math.sinh(w * DT)
+        self.cx, self.vx = _lipm_advance(self.cx, self.vx, px - (ax + tx_) / (w * w), w, ch, sh)
+        self.cy, self.vy = _lipm_advance(self.cy, self.vy, py - (ay + ty_) / (w * w), w, ch, sh)
+        return rec
 
 
 def simulate_walk(subject: Subject, duration: float, rng: np.random.Generator, warmup: float = 4.0,
                   tail: float = 2.0, laser_x: float = -0.25) -> WalkTrajectory:
-    """Simulate ``duration`` s of walking after ``warmup`` s (cut off: t starts at 0).
+    """Simulate ``duration`` s of walking after ``warmup`` s that settle the gait (cut off: t starts at 0).
 
-    ``laser_x`` [m] is the LRF's x in base_link: the user keeps the profile's ``distance`` (CoM to LRF) from it.
-    The trajectory covers [0, duration + tail]; the same subject, duration and generator state give the
-    same walk.
+    ``laser_x`` [m] is the LRF's x in base_link: the user keeps the profile's ``distance`` from it.
+    The trajectory covers [0, duration + tail] so that sensors can look slightly ahead at the end.
+    The same subject, duration and generator state give the same walk.
     """
-    return _Walk(subject, duration, rng, warmup, tail, laser_x).run()
-
-
-class _Walk:
-    def __init__(self, subject: Subject, duration: float, rng: np.random.Generator, warmup: float, tail: float,
-                 laser_x: float):
-        self.s, self.p, self.b = subject, subject.profile, subject.body
-        self.rng = rng
-        self.t0 = -warmup
-        self.n = int(round((duration + tail - self.t0) / DT)) + 1
-        self.t = np.round(self.t0 + DT * np.arange(self.n), 9)
-        self.cyc = _Cycle(self.p, self.b)
-        self.events = _schedule_events(self.p, 1.0, max(1.0, duration - 3.0), rng)
-        self.laser_x = laser_x
-
-    # -- the stride clock and per-stride parameters -------------------------------------------------------
-    def _clock(self):
-        """Clock phase u(t) [strides] (integer = right heel strike of the clock), per-sample amplitude, hip
-        adduction offsets, flexion offsets, knee gain, DS share and event masks."""
-        p, rng, n, t = self.p, self.rng, self.n, self.t
-        cyc = self.cyc
-        amp0 = p.step_length / cyc.step_length
-        add0 = (p.step_width - cyc.step_width) / 2 / self.b.leg_length
-        T0 = 2 * p.step_time
-        rate = np.empty(n)
-        amp = np.empty(n)
-        add = np.empty((n, 2))
-        flex = np.empty((n, 2))
-        u, k_cur = 0.0, None
-        T_k = T0
-        a_k = amp0
-        ad_k = [add0, add0]
-        fl_k = [0.0, 0.0]
-        ev = np.zeros(n, dtype=np.uint8)
-        speed_gain = np.ones(n)
-        freeze = np.zeros(n)
-        release = np.zeros(n)
-        for e in self.events:
-            if e.kind == EVENT_FREEZE:
-                freeze = np.maximum(freeze, _bump(t, e.t0, 0.3, e.duration - 0.3, 0.5))
-                ev[(t >= e.t0) & (t < e.t0 + e.duration + 0.5)] |= EVENT_FREEZE
-            elif e.kind == EVENT_RELEASE:
-                release = np.maximum(release, _bump(t, e.t0, 0.2, e.duration - 0.2, 0.8))
-                ev[(t >= e.t0) & (t < e.t0 + e.duration + 0.8)] |= EVENT_RELEASE
-        self.freeze, self.release = freeze, release
-        us = np.empty(n)
-        for i in range(n):
-            k = int(math.floor(u))
-            if k != k_cur:  # a new stride: draw its parameters
-                k_cur = k
-                T_k = T0 * (1.0 + p.cv_step_time * rng.standard_normal())
-                a_k = amp0 * (1.0 + p.cv_step_length * rng.standard_normal())
-                w = [p.sd_step_width * rng.standard_normal() / 2 / self.b.leg_length for _ in range(2)]
-                ad_k = [add0 + w[0], add0 + w[1]]
-                fl_k = [math.radians(1.0) * rng.standard_normal() for _ in range(2)]
-            f = freeze[i]
-            # a freeze: quick small steps in place; a release: hesitant, shorter, slower steps
-            T_i = T_k * (1.0 - 0.45 * f) * (1.0 + 0.25 * release[i])
-            rate[i] = 1.0 / T_i
-            amp[i] = a_k * (1.0 - 0.88 * f) * (1.0 - 0.35 * release[i])
-            add[i] = ad_k
-            flex[i] = fl_k
-            us[i] = u
-            u += DT * rate[i]
-        self.amp_plain = amp.copy()
-        return us, _smooth(amp, 0.25), np.column_stack([_smooth(add[:, 0], 0.3), _smooth(add[:, 1], 0.3)]), \
-            np.column_stack([_smooth(flex[:, 0], 0.3), _smooth(flex[:, 1], 0.3)]), ev
-
-    def run(self) -> WalkTrajectory:
-        p, b, t, n, cyc = self.p, self.b, self.t, self.n, self.cyc
-        u, amp, add, flex, ev = self._clock()
-        phi = cyc.warp(u, p.double_support)
-        tl = {"phi_l": phi.copy(), "phi_r": phi.copy(), "amp": amp, "add_l": add[:, 0], "add_r": add[:, 1],
-              "flex_l": flex[:, 0], "flex_r": flex[:, 1], "freeze": self.freeze, "release": self.release,
-              "ev": ev, "pitch": np.full(n, p.trunk_lean), "roll": np.zeros(n),
-              "force_swing_l": np.zeros(n, bool), "force_swing_r": np.zeros(n, bool), "fall": np.zeros(n, bool)}
-        for k in ("flex", "add", "knee"):
-            for s in SIDES:
-                tl[f"x{k}_{s}"] = np.zeros(n)
-        trips, falls = [], []
-        for e in self.events:
-            t_fall = None
-            if e.kind == EVENT_LURCH:
-                t_fall = self._lurch(e, t, tl)
-            elif e.kind == EVENT_STUMBLE:
-                trip = self._trip_plan(e, t, tl)
-                if trip is not None:
-                    trips.append(trip)
-                    t_fall = t[trip["i_land"]] if e.fall else None
-            if t_fall is not None:
-                f = self._fall_plan(t_fall, t, tl)
-                if f is not None:
-                    falls.append(f)
-        # freeze: the trunk bends towards the handles that the rollator carries away; release: upright
-        tl["pitch"] = tl["pitch"] + math.radians(28.0) * tl["freeze"] - math.radians(6.0) * tl["release"]
-        contact = self._contacts(tl)
-        extra = {f"{k}_{s}": tl[f"x{k}_{s}"] for k in ("flex", "add", "knee") for s in SIDES}
-        phi_l, phi_r, amp = tl["phi_l"], tl["phi_r"], tl["amp"]
-        legs = cyc.legs(phi_l, phi_r, amp, (tl["add_l"], tl["add_r"]), (tl["flex_l"], tl["flex_r"]),
-                        knee_gain=p.knee_flexion_gain, extra=extra)
-        pts = {f"{name}_{side}": getattr(leg, name).copy() for side, leg in (("left", legs[0]), ("right", legs[1]))
-               for name in POINTS}
-        pelvis = self._anchor(pts, contact, t)
-        world = {k: v + pelvis for k, v in pts.items()}
-        world["pelvis"] = pelvis.copy()
-        self._fix_feet(world, contact)
-        for tr in trips:
-            self._trip_swing(tr, world, t)
-        for f in falls:
-            self._fall_pose(f, world, tl, t)
-        self._lane_keep(world)
-        pelvis = world["pelvis"]
-        # trunk: pelvis tilt + lumbar angles of the cycle, the profile's stoop and the events
-        rp = kin.pelvis_rotation(cyc._scaled("pelvis_tilt", phi_r, amp), cyc.angle("pelvis_list", phi_r) * amp,
-                                 cyc.angle("pelvis_rotation", phi_r) * amp)
-        ext = cyc._scaled("lumbar_extension", phi_r, amp) - tl["pitch"]
-        bend = cyc.angle("lumbar_bending", phi_r) * amp - tl["roll"]
-        axes = kin.trunk_axes(rp, ext, bend, cyc.angle("lumbar_rotation", phi_r) * amp)
-        fwd, lat, up = axes[..., 0], axes[..., 1], axes[..., 2]
-        hat = b.shoulder_height - b.leg_length
-        world["neck"] = pelvis + (b.neck_height - b.leg_length) * up
-        sh_mid = pelvis + hat * up
-        world["shoulder_left"] = sh_mid + (b.shoulder_width / 2) * lat
-        world["shoulder_right"] = sh_mid - (b.shoulder_width / 2) * lat
-        world["nose"] = world["neck"] + (b.nose_height - b.neck_height) * up + 0.09 * b.height / 1.65 * fwd
-        pitch = np.arctan2(up[:, 0], up[:, 2])
-        roll = np.arctan2(up[:, 1], up[:, 2])
-        legs_w = tuple(kin.LegPoints(*(world[f"{nm}_{side}"] for nm in POINTS)) for side in ("left", "right"))
-        com3 = kin.segmental_com(b, pelvis, sh_mid, legs_w)
-        com_vel = np.gradient(com3[:, :2], DT, axis=0)
-        ev = tl["ev"]
-        rollator, rv, hands = self._rollator(com3, world, t, ev, tl)
-        strikes = _strikes(contact, t)
-        keep = t >= 0.0
-        cut = lambda a: a[keep]  # noqa: E731
-        first = [s for s in strikes if s.t + s.ds >= 0.0 or s.t >= 0.0]
-        prior = [s for s in strikes if s.t < 0.0]
-        strikes = (prior[-1:] + [s for s in first if s not in prior[-1:]]) if prior else first
-        return WalkTrajectory(self.s, t[keep], {k: cut(v) for k, v in world.items()}, cut(com3), cut(com_vel),
-                              cut(pitch), cut(roll), cut(rollator), cut(rv), cut(hands), cut(ev), cut(contact),
-                              strikes, cyc.name)
-
-    def _contacts(self, tl: dict) -> np.ndarray:
-        """Foot contacts (N, 2) [left, right] from each leg's cycle phase, with the events' overrides."""
-        cyc = self.cyc
-        out = []
-        for side, (on, off) in ((LEFT, (cyc.l_on, cyc.l_off)), (RIGHT, (cyc.r_on, cyc.r_off))):
-            s = SIDES[side]
-            c = ((tl[f"phi_{s}"] - on) % 1.0) < ((off - on) % 1.0)
-            c &= ~tl[f"force_swing_{s}"]
-            c |= tl["fall"]
-            out.append(c)
-        return np.column_stack(out)
-
-    @staticmethod
-    def _remap(tl: dict, src: np.ndarray, start: int, skip=()) -> None:
-        """Re-time every per-sample series from sample ``start`` on: sample i takes the value at ``src[i]``."""
-        for k, v in tl.items():
-            if k in skip:
-                continue
-            v[start:] = v[src[start:]]
-
-    # -- the body follows the loaded foot -------------------------------------------------------------
-    def _anchor(self, pts: dict, contact: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Pelvis trajectory (N, 3) in odom that keeps the loaded foot's lowest point still on the floor."""
-        n = len(t)
-        low, vel = [], []
-        for side in ("left", "right"):
-            p, v = _contact_point(np.stack([pts[f"{nm}_{side}"] for nm in ("heel", "ball", "toe")], axis=1))
-            low.append(p)
-            vel.append(v)
-        # load: 1 on a single stance foot; in double support from the trailing to the leading foot
-        w = _load_share(contact, t)
-        v = -(w[:, :1] * vel[0][:, :2] + w[:, 1:] * vel[1][:, :2])
-        xy = np.cumsum(np.vstack([np.zeros((1, 2)), (v[1:] + v[:-1]) / 2 * DT]), axis=0)
-        z = -(w[:, 0] * low[0][:, 2] + w[:, 1] * low[1][:, 2])
-        return np.column_stack([xy, z])
-
-    def _fix_feet(self, world: dict, contact: np.ndarray) -> None:
-        """Make the contacts exact: a stance foot does not slide and stands on the floor; a swing foot stays
-        above it. The scaled, time-warped cycle leaves small mismatches in double support (both feet cannot
-        both be the anchor); they are taken out of the foot and ankle (the knee follows by inverse
-        kinematics), and handed back over the following swing so the next step lands where the cycle puts it.
-        """
-        b = self.b
-        n = len(self.t)
-        reach = 0.997 * (b.thigh_length + b.shank_length)
-        for k, side in enumerate(("left", "right")):
-            names = [f"{nm}_{side}" for nm in ("ankle", "heel", "ball", "toe")]
-            low, vel = _contact_point(np.stack([world[f"{nm}_{side}"] for nm in ("heel", "ball", "toe")], axis=1))
-            c = contact[:, k]
-            corr = np.zeros((n, 3))
-            on = np.flatnonzero(c & ~np.r_[False, c[:-1]])
-            off = np.flatnonzero(~c & np.r_[False, c[:-1]])
-            for a in on:
-                e = off[off > a]
-                e = int(e[0]) if len(e) else n
-                drift = np.cumsum(np.vstack([np.zeros((1, 2)), (vel[a + 1:e, :2] + vel[a:e - 1, :2]) / 2 * DT]), axis=0)
-                corr[a:e, :2] = -drift
-                corr[a:e, 2] = -low[a:e, 2]
-                # hand the offset back over the swing that follows (until the next contact)
-                nxt = on[on > e]
-                stop = int(nxt[0]) if len(nxt) else n
-                if e < n and stop > e:
-                    s = (np.arange(e, stop) - e + 1) / (stop - e + 1)
-                    corr[e:stop, :2] = corr[e - 1, :2] * (1 - s * s * (3 - 2 * s))[:, None]
-            for nm in names:
-                world[nm] += corr
-            # a swing foot clears the floor by at least MIN_CLEARANCE at mid-swing (a toe that drags is a trip,
-            # which is an event of its own): lift it where the scaled cycle would not
-            lowest = np.minimum.reduce([world[f"{nm}_{side}"][:, 2] for nm in ("heel", "ball", "toe")])
-            prog = _swing_progress(c)
-            need = MIN_CLEARANCE * b.height / 1.65 * np.sin(np.pi * prog)
-            under = _smooth(np.where(~c, np.maximum(need - lowest, 0.0), 0.0), 0.06)
-            under[c] = 0.0
-            for nm in names:
-                world[nm][:, 2] += under
-            # the knee follows; an ankle the leg cannot reach is brought within reach
-            hip, ankle = world[f"hip_{side}"], world[f"ankle_{side}"]
-            d = ankle - hip
-            dn = np.linalg.norm(d, axis=1)
-            far = dn > reach
-            if far.any():
-                fix = d * (np.minimum(1.0, reach / np.maximum(dn, 1e-9)) - 1.0)[:, None]
-                for nm in names:
-                    world[nm] += np.where(far[:, None], fix, 0.0)
-            moved = np.any(np.abs(corr) > 1e-9, axis=1) | (under > 0) | far
-            if moved.any():
-                knee_dir = world[f"knee_{side}"][moved] - (hip[moved] + ankle[moved]) / 2
-                world[f"knee_{side}"][moved] = _knee_ik(hip[moved], world[f"ankle_{side}"][moved], b, knee_dir,
-                                                       keep_z=True)
-
-    def _lane_keep(self, world: dict) -> None:
-        """Remove the slow lateral drift of the walk (the user steers along the corridor's middle).
-
-        A slowly varying lateral shift of the whole body (a 6 s moving average of the pelvis, twice), applied to
-        every point: the feet move with it by well under a millimetre per step (below the stance-slide bound).
-        """
-        drift = _smooth(_smooth(world["pelvis"][:, 1], 6.0), 6.0)
-        for v in world.values():
-            v[:, 1] -= drift
-
-    # -- events ---------------------------------------------------------------------------------------
-    def _lurch(self, e: _Event, t, tl) -> float | None:
-        """Sideways loss of balance: the stance hip is pushed sideways (adduction of the stance leg moves the
-        pelvis over and past its foot) and the trunk rolls; the other leg lands as a wide side step."""
-        i0 = int(np.searchsorted(t, e.t0))
-        if i0 >= len(t) - 1:
-            return None
-        c = self._contacts(tl)
-        side = LEFT if (c[i0, LEFT] and not c[i0, RIGHT]) else RIGHT
-        sgn = e.sign
-        push = _bump(t, e.t0, 0.15, e.duration - 0.15, 0.6)
-        size = math.radians(self.rng.uniform(6.0, 10.0) * self.p.lurch_size)
-        s, o = SIDES[side], SIDES[1 - side]
-        # adduction of the right (stance) leg moves the pelvis to +y; the left leg's mirror image to -y
-        tl[f"xadd_{s}"] += (sgn if side == RIGHT else -sgn) * size * push
-        tl["roll"] += sgn * 1.5 * size * push
-        step = _bump(t, e.t0 + 0.1, 0.3, e.duration + 0.4, 0.8)
-        tl[f"xadd_{o}"] += (-sgn if side == RIGHT else sgn) * 0.6 * size * step
-        tl["ev"][(t >= e.t0) & (t < e.t0 + e.duration + 0.6)] |= EVENT_LURCH
-        return e.t0 + e.duration if e.fall else None
-
-    def _trip_plan(self, e: _Event, t, tl):
-        """A trip: find the swing it catches; re-time the walk around the stall and the recovery step.
-
-        From the catch the support leg rolls on over its forefoot (its clock slows as it nears the push-off it
-        cannot take while the other foot is caught); the caught leg is replaced by the recovery swing
-        (``_trip_swing``) and lands at its own heel-strike pose; after landing the support leg's lead over
-        the normal timing fades out within a stride.
-        """
-        n = len(t)
-        c = self._contacts(tl)
-        i = int(np.searchsorted(t, e.t0))
-        while i < n - 1 and c[i].sum() != 1:
-            i += 1
-        if i >= n - 100:
-            return None
-        stance = LEFT if c[i, LEFT] else RIGHT
-        swing = 1 - stance
-        j = i
-        while j < n - 1 and not c[j, swing]:
-            j += 1
-        if j - i < 10 or j >= n - 60:
-            return None
-        i_c = i + max(int(0.25 * (j - i)), 1)
-        stall = e.duration
-        rec = self.rng.uniform(*RECOVERY_TIME)
-        i_free = i_c + int(round(stall / DT))
-        i_land = i_free + int(round(rec / DT))
-        if i_land >= n - 60 or i_land <= j:
-            return None
-        cyc = self.cyc
-        ss, sw = SIDES[stance], SIDES[swing]
-        on, off = (cyc.l_on, cyc.l_off) if stance == LEFT else (cyc.r_on, cyc.r_off)
-        stance_len = (off - on) % 1.0
-        ph = tl[f"phi_{ss}"]
-        base = np.floor(ph[i_c] - on)
-        ph0 = on + base + ((ph[i_c] - on) % 1.0)
-        cap = on + base + stance_len - 0.02
-        rate = ((ph[i_c + 1] - ph[i_c]) % 1.0) / DT
-        room = max(cap - ph0, 1e-3)
-        dt_w = t[i_c:i_land + 1] - t[i_c]
-        roll_on = ph0 + room * (1.0 - np.exp(-rate * dt_w / room))
-        # re-time: the catch-to-landing window stretches the original catch-to-strike window; later samples
-        # are the original ones delayed by (i_land - j)
-        src = np.arange(n)
-        w = np.arange(i_c, i_land + 1)
-        src[i_c:i_land + 1] = np.round(i_c + (w - i_c) * (j - i_c) / (i_land - i_c)).astype(int)
-        src[i_land + 1:] = np.clip(np.arange(i_land + 1, n) - (i_land - j), 0, n - 1)
-        self._remap(tl, src, i_c)
-        lead = roll_on[-1] - (on + base + ((tl[f"phi_{ss}"][i_land] - on - base)))
-        tl[f"phi_{ss}"][i_c:i_land + 1] = roll_on
-        fade = np.clip(1.0 - (t[i_land + 1:] - t[i_land]) / (2 * self.p.step_time), 0.0, 1.0)
-        tl[f"phi_{ss}"][i_land + 1:] += lead * fade * fade * (3 - 2 * fade)
-        tl[f"force_swing_{sw}"][i_c:i_land] = True
-        tl["ev"][max(i_c - 5, 0):min(i_land + 40, n)] |= EVENT_STUMBLE
-        size = math.radians(self.rng.uniform(12.0, 22.0)) * self.p.trip_pitch
-        tl["pitch"] += size * _bump(t, t[i_c], (t[i_land] - t[i_c]) + 0.05, 0.1, 0.9)
-        # the body keeps its forward momentum: the support leg tips forward over its forefoot as a whole
-        # (the heel rises, the hip goes ahead of the foot) until the recovery foot lands, then straightens
-        tip = math.radians(self.rng.uniform(8.0, 14.0)) * self.p.trip_pitch
-        tl[f"xflex_{ss}"] -= tip * _bump(t, t[i_c], t[i_land] - t[i_c], 0.0, 0.5)
-        return {"swing": swing, "i_c": i_c, "i_free": i_free, "i_land": i_land}
-
-    def _trip_swing(self, tr: dict, world: dict, t: np.ndarray) -> None:
-        """The caught foot: fixed on the floor during the stall, then a quick recovery swing to where the leg's
-        own kinematics put it at landing; the knee by inverse kinematics, the hip–ankle distance kept within
-        reach (a stall that would over-stretch the leg drags the foot along: it is pulled free)."""
-        b = self.b
-        side = ("left", "right")[tr["swing"]]
-        i_c, i_free, i_land = tr["i_c"], tr["i_free"], tr["i_land"]
-        foot = ("ankle", "heel", "ball", "toe")
-        caught = {nm: world[f"{nm}_{side}"][i_c].copy() for nm in foot}
-        land = {nm: world[f"{nm}_{side}"][i_land].copy() for nm in foot}
-        hip = world[f"hip_{side}"]
-        reach = b.thigh_length + b.shank_length
-        m = i_land - i_free
-        s = np.linspace(0.0, 1.0, m + 1)
-        sm = s ** 3 * (10 - 15 * s + 6 * s * s)
-        lift = 0.07 * b.height / 1.65 * np.sin(np.pi * s)
-        for nm in foot:
-            arr = world[f"{nm}_{side}"]
-            arr[i_c:i_free] = caught[nm]
-            path = caught[nm][None, :] + sm[:, None] * (land[nm] - caught[nm])[None, :]
-            path[:, 2] += lift
-            arr[i_free:i_land + 1] = path
-        seg = slice(i_c, i_land + 1)
-        a = world[f"ankle_{side}"][seg]
-        d = a - hip[seg]
-        dn = np.linalg.norm(d, axis=1)
-        lim = 0.985 * reach
-        if np.any(dn > lim):
-            shift = d * (np.minimum(1.0, lim / np.maximum(dn, 1e-9)) - 1.0)[:, None]
-            for nm in foot:
-                world[f"{nm}_{side}"][seg] += shift
-        world[f"knee_{side}"][seg] = _knee_ik(hip[seg], world[f"ankle_{side}"][seg], b,
-                                             world[f"toe_{side}"][seg] - world[f"heel_{side}"][seg])
-
-    def _fall_plan(self, t_fall: float, t, tl) -> dict | None:
-        """A fall at ``t_fall``: the walk stops (every series held) for the collapse, the rest on the rollator
-        and the standing up; the rest of the walk is delayed by that long."""
-        n = len(t)
-        i0 = int(np.searchsorted(t, t_fall))
-        if i0 >= n - 10:
-            return None
-        rest = self.rng.uniform(*FALL_REST)
-        total = int(round((FALL_COLLAPSE + rest + FALL_STAND) / DT))
-        i_end = min(i0 + total, n)
-        src = np.arange(n)
-        src[i0:i_end] = i0
-        src[i_end:] = np.arange(i_end, n) - total
-        self._remap(tl, src, i0)
-        tl["fall"][i0:i_end] = True
-        tl["ev"][i0:i_end] |= EVENT_FALL
-        tl["freeze"][i0:i_end] = 0.0
-        tl["release"][i0:i_end] = 0.0
-        env = _bump(t, t[i0], FALL_COLLAPSE, rest, FALL_STAND)
-        tl["pitch"] += math.radians(50.0) * env
-        return {"i0": i0, "i_end": i_end, "env": env}
-
-    def _fall_pose(self, f: dict, world: dict, tl: dict, t) -> None:
-        """The collapse: feet stay, the pelvis sinks and goes forward over them, knees by inverse kinematics."""
-        b = self.b
-        seg = slice(f["i0"], f["i_end"])
-        env = f["env"][seg]
-        drop = 0.20 * b.leg_length * env
-        fwd = 0.10 * b.height / 1.65 * env
-        for nm in ("pelvis", "hip_left", "hip_right"):
-            world[nm][seg, 0] += fwd
-            world[nm][seg, 2] -= drop
-        for side in ("left", "right"):
-            world[f"knee_{side}"][seg] = _knee_ik(world[f"hip_{side}"][seg], world[f"ankle_{side}"][seg], b,
-                                                 world[f"toe_{side}"][seg] - world[f"heel_{side}"][seg])
-
-    # -- the rollator ---------------------------------------------------------------------------------
-    def _rollator(self, com3: np.ndarray, world: dict, t: np.ndarray, ev: np.ndarray, tl: dict):
-        """base_link origin (N, 2) in odom, forward speed (N,), hands on (N,)."""
-        p, b = self.p, self.b
-        n = len(t)
-        target = com3[:, 0] - self.laser_x + p.distance  # the LRF stays ``distance`` ahead of the CoM
-        hands = tl["release"] < 0.5
-        hands = hands.astype(bool)
-        x = np.empty(n)
-        v = np.empty(n)
-        x[0], v[0] = target[0], p.speed
-        tau = 0.35
-        fall = (ev & EVENT_FALL) > 0
-        for i in range(1, n):
-            if fall[i]:
-                v[i] = 0.0  # braked under the user's weight
-            elif hands[i]:
-                # pushed towards the usual distance: a smooth follower (critically damped)
-                a = (target[i] - x[i - 1]) / tau ** 2 - 2.0 * v[i - 1] / tau + 2.0 * ((target[i] - target[i - 1]) / DT) / tau
-                v[i] = max(v[i - 1] + a * DT, 0.0)
+    t0 = -warmup
+    n = int(round((duration + tail - t0) / DT)) + 1
+    events = _schedule_events(subject, 1.0, max(1.0, duration - 2.0), rng)
+    wk = _Walker(subject, rng, t0, laser_x)
+    noise = rng.standard_normal((n, 2)).tolist()  # Python floats: the loop's scalar arithmetic stays in float
+    ou_gain = math.sqrt(2.0 * DT / 0.5)  # unit-variance Ornstein-Uhlenbeck process, 0.5 s correlation
+    ou = [0.0, 0.0]
+    rows = []
+    ev_i = 0
+    active: _Event | None = None
+    for k in range(n):
+        t = t0 + k * DT
+        if active is not None and t >= active.t0 + active.duration:
+            if active.kind == EVENT_RELEASE:
+                wk.regrasp_from = t
+            active = None
+        while ev_i < len(events) and t >= events[ev_i].t0:
+            e = events[ev_i]
+            ev_i += 1
+            if e.kind == EVENT_STUMBLE:
+                wk.pending_trip = e
             else:
-                v[i] = v[i - 1] * (1.0 - DT / 1.5)  # coasting away
-            x[i] = x[i - 1] + v[i] * DT
-        y = _smooth(world["pelvis"][:, 1], 3.0)
-        v = np.gradient(x, DT)
-        return np.column_stack([x, y]), v, hands
-
-
-_HANDLES = Rollator().handles  # grip centres in base_link [m] (x, +-y, z)
-
-
-def _knee_ik(hip: np.ndarray, ankle: np.ndarray, body: Body, foot_dir: np.ndarray, keep_z: bool = False) -> np.ndarray:
-    """Knee (M, 3) between hip and ankle, bending towards ``foot_dir`` (its horizontal part unless ``keep_z``)."""
-    from gaitstab_ros.sim.body import two_link_knee
-    f = np.array(foot_dir, dtype=float)
-    if not keep_z:
-        f[:, 2] = 0.0
-    f /= np.maximum(np.linalg.norm(f, axis=1, keepdims=True), 1e-9)
-    return two_link_knee(hip, ankle, body.thigh_length, body.shank_length, f)
-
-
-def _swing_progress(c: np.ndarray) -> np.ndarray:
-    """Progress in [0, 1] through each swing (samples without contact), 0 in stance."""
-    out = np.zeros(len(c))
-    off = np.flatnonzero(~c & np.r_[True, c[:-1]])
-    for a in off:
-        e = a
-        while e < len(c) and not c[e]:
-            e += 1
-        out[a:e] = (np.arange(a, e) - a + 0.5) / max(e - a, 1)
-    return out
-
-
-def _contact_point(cand: np.ndarray, sigma: float = 0.003) -> tuple[np.ndarray, np.ndarray]:
-    """The foot's floor contact (N, 3) and its velocity from its heel, ball and toe points (N, 3, 3).
-
-    The points nearest the floor carry the weight (exp(-height / ``sigma``) relative to the lowest): a foot
-    rolling from heel to ball to toe hands over smoothly, and a foot flat on its forefoot is held by both
-    ball and toe rather than flickering between them.
-    """
-    z = cand[:, :, 2]
-    w = np.exp(-(z - z.min(axis=1, keepdims=True)) / sigma)
-    w /= w.sum(axis=1, keepdims=True)
-    vel = np.gradient(cand, DT, axis=0)
-    return np.einsum("nk,nkj->nj", w, cand), np.einsum("nk,nkj->nj", w, vel)
-
-
-def _load_share(contact: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Share of the body's load (N, 2) on [left, right]: 1 on a lone stance foot; in a double support it passes
-    from the foot that was loaded to the one that struck, smoothly over the double support; with no contact
-    (never in a walk) the last load is held."""
-    n = len(t)
-    w = np.zeros((n, 2))
-    both = contact[:, 0] & contact[:, 1]
-    i = 0
-    last = np.array([0.5, 0.5])
-    while i < n:
-        if both[i]:
-            j = i
-            while j < n and both[j]:
-                j += 1
-            prev = contact[i - 1] if i > 0 else np.array([True, False])
-            lead = 1 if (prev[0] and not prev[1]) else 0  # the foot that was off before is the leading one
-            if prev[0] and prev[1]:
-                lead = 1
-            m = j - i
-            s = (np.arange(m) + 0.5) / m
-            s = s * s * (3 - 2 * s)
-            w[i:j, lead] = s
-            w[i:j, 1 - lead] = 1 - s
-            i = j
-            last = w[j - 1]
-            continue
-        if contact[i, 0]:
-            w[i] = (1.0, 0.0)
-        elif contact[i, 1]:
-            w[i] = (0.0, 1.0)
-        else:
-            w[i] = last
-        last = w[i]
-        i += 1
-    return w
-
-
-def _strikes(contact: np.ndarray, t: np.ndarray) -> list[Strike]:
-    """Heel strikes (a foot's contact begins) with the double support that follows (until the other lifts)."""
-    out: list[Strike] = []
-    n = len(t)
-    for side in (LEFT, RIGHT):
-        on = np.flatnonzero(contact[1:, side] & ~contact[:-1, side]) + 1
-        for i in on:
-            j = i
-            other = 1 - side
-            while j < n and contact[j, other]:
-                j += 1
-            out.append(Strike(side, float(t[i]), float(t[j] - t[i]) if j < n else float(t[-1] - t[i])))
-    out.sort(key=lambda s: s.t)
-    if not out:
-        out = [Strike(LEFT, float(t[0]), 0.0)]
-    return out
+                active = e
+                if e.kind == EVENT_RELEASE:
+                    wk.hands_on = False
+        ou[0] += -ou[0] * DT / 0.5 + ou_gain * noise[k][0]
+        ou[1] += -ou[1] * DT / 0.5 + ou_gain * noise[k][1]
+        rows.append(wk.step(t, active, ou))
+    arr = np.array(rows, dtype=float)
+    t = np.round(t0 + DT * np.arange(n), 9)
+    keep = t >= 0.0
+    arr, t = arr[keep], t[keep]
+    return WalkTrajectory(subject, t, arr[:, 0:2], arr[:, 2:4], arr[:, 4:6], arr[:, 6],
+                          arr[:, 7].astype(bool), arr[:, 8], arr[:, 9].astype(np.uint8),
+                          wk.placements, wk.strikes)

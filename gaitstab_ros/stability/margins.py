@@ -206,6 +206,15 @@ class LabelThresholds:
         return asdict(self)
 
 
+# Thresholds derived from real healthy walking (issue 13; tests/unit/test_labels_real.py): the shared real
+# trials (kineticstoolkit's Vicon walk, OpenSim's Rajagopal walk; segmental CoMs from their markers) reach
+# double-support margins of +0.033 ... +0.047 m and single-support separations down to -0.167 m, so these
+# leave 6 cm and 8 cm of headroom below the worst real healthy frame. The shipped labels still use the
+# defaults above (with which the kineticstoolkit walk has Fall Risk frames) until the sessions move to the
+# walker from real gait (``sim.gait_walker``) and the model is retrained on it.
+REAL_HEALTHY_THRESHOLDS = LabelThresholds(double_support=-0.03, single_support=-0.25)
+
+
 def is_double_support(phase) -> np.ndarray:
     """Boolean mask: phase (array of GaitPhase values) is a double support."""
     phase = np.asarray(phase)

@@ -49,8 +49,9 @@ def synthetic(duration=3.3, knee_lean_deg=None) -> LandmarkTrial:
         knee = (ankle + pelvis + [0.0, sign * 0.09, -0.10]) / 2 + [0.03, 0.0, 0.0]
         if knee_lean_deg is not None:
             knee = ankle + [0.38 * np.tan(np.radians(knee_lean_deg)), 0.0, 0.38]
-        m.update({f"{side}HEE": heel, f"{side}TOE": heel + [0.20, 0.0, 0.0], f"{side}MT5": heel + [0.16, sign * 0.045, 0.0],
-                  f"{side}ANK": ankle, f"{side}KNE": knee, f"{side}ASI": pelvis + [0.07, sign * 0.12, 0.0],
+        m.update({f"{side}HEE": heel, f"{side}TOE": heel + [0.20, 0.0, 0.0],
+                  f"{side}MT5": heel + [0.16, sign * 0.045, 0.0], f"{side}ANK": ankle, f"{side}KNE": knee,
+                  f"{side}ASI": pelvis + [0.07, sign * 0.12, 0.0],
                   f"{side}PSI": pelvis + [-0.10, sign * 0.045, 0.03], f"{side}SHO": pelvis + [0.0, sign * 0.18, 0.50]})
         name = "left" if side == "L" else "right"
         events += [(float(a), name, "strike") for a in strikes if 0.2 < a < duration - 0.2]
@@ -165,9 +166,12 @@ def test_statistics_of_the_synthetic_walker():
     assert 0.6 * 2 * SWAY < st["com_sway_lateral"] < 2 * SWAY
     assert st["margin_ds_min"] > 0 and st["margin_ss_mean"] < st["margin_ds_mean"]
     assert st["xcom_margin_ss_min"] < st["margin_ss_min"]  # the XCoM runs ahead of the CoM
-    # stance feet are still: the shank point moves only with the knee, 0.684 x half the pelvis speed
-    assert st["shank_speed_ds_leading"] == pytest.approx(0.342, abs=0.01)
-    assert st["shank_speed_ds_trailing"] == pytest.approx(0.342, abs=0.01)
+    # stance feet are still: the shank point moves only with the knee (half the pelvis speed), by the share
+    # (0.35 - 0.07) / 0.38 of it (ankle 7 cm, knee 45 cm above the foot markers' floor), plus a little sway;
+    # the filter's ringing at the trailing foot's lift-off (a jump in acceleration) takes off about 0.01
+    want = 0.5 * V * (0.35 - 0.07) / 0.38
+    assert st["shank_speed_ds_leading"] == pytest.approx(want, abs=0.015)
+    assert st["shank_speed_ds_trailing"] == pytest.approx(want, abs=0.015)
     # cosine swing of 1.1 m in 0.45 s: peak pi * 1.1 / 0.9 = 3.84 m/s, a little less after the 6 Hz filter
     assert 3.5 < st["peak_foot_speed"] < 3.9
     assert all(isinstance(v, float) for v in st.values())
@@ -177,7 +181,8 @@ def test_shank_lean():
     st = gs.gait_statistics(synthetic(knee_lean_deg=10.0))
     assert st["shank_lean_deg"] == pytest.approx(10.0, abs=1e-6)
     assert st["shank_lean_midstance_deg"] == pytest.approx(10.0, abs=1e-6)
-    assert gs.gait_statistics(synthetic(knee_lean_deg=-5.0))["shank_lean_midstance_deg"] == pytest.approx(-5.0, abs=1e-6)
+    back = gs.gait_statistics(synthetic(knee_lean_deg=-5.0))
+    assert back["shank_lean_midstance_deg"] == pytest.approx(-5.0, abs=1e-6)
 
 
 def test_statistics_without_events_or_contacts_are_nan():
