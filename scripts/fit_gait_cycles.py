@@ -14,22 +14,11 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from gaitstab_ros.sim import gait_cycles as gc  # noqa: E402
-
-
-def read_mot_angles(path: Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    lines = path.read_text().splitlines()
-    end = next(i for i, ln in enumerate(lines) if ln.strip().lower() == "endheader")
-    degrees = any(ln.strip().lower() == "indegrees=yes" for ln in lines[:end])
-    cols = lines[end + 1].split()
-    data = np.array([[float(x) for x in ln.split()] for ln in lines[end + 2:] if ln.strip()])
-    scale = np.pi / 180.0 if degrees else 1.0
-    return data[:, 0], {c: data[:, j] * scale for j, c in enumerate(cols) if c != "time"}
+from gaitstab_ros.sim.mocap import read_mot  # noqa: E402
 
 
 def main() -> int:
@@ -43,8 +32,9 @@ def main() -> int:
                     "scripts/fit_gait_cycles.py; the source files are not in this repository",
            "cycles": {}}
     for name in gc.CYCLE_NAMES:
-        t, ang = read_mot_angles(a.shared / f"{name}.mot")
-        out["cycles"][name] = gc.fit_cycle(name, t, ang, f"opensim-models {name}.mot")
+        trial = read_mot(a.shared / f"{name}.mot")
+        t = trial.t
+        out["cycles"][name] = gc.fit_cycle(name, t, trial.angles, f"opensim-models {name}.mot")
         worst = max(out["cycles"][name]["fit_rms_deg"].items(), key=lambda kv: kv[1])
         print(f"{name:8s} {len(t)} samples, cycle {t[-1] - t[0]:.2f} s; worst fit {worst[0]} {worst[1]:.2f} deg")
     text = json.dumps(out, indent=1, sort_keys=True) + "\n"

@@ -31,14 +31,6 @@ STATS = ("speed", "cadence", "step_length", "step_width_heel", "step_width_centr
          "peak_foot_speed")
 
 
-def real_trials(shared: Path) -> dict:
-    k = mocap.load_trial(shared / "kineticstoolkit_walk.c3d.zip")
-    h = mocap.static_height(shared / "opensim" / "rajagopal_static_walk_1.trc")
-    r = mocap.load_trial(shared / "opensim" / "rajagopal_motion_capture_walk.trc", height=h)
-    r.events = mocap.grf_events(shared / "opensim" / "rajagopal_grf_walk.mot")
-    return {"kineticstoolkit": k, "rajagopal": r}
-
-
 def simulated(speed: float, cadence: float, height: float, seconds: float, seed: int = 0) -> dict:
     subj = make_subject("healthy", HEALTHY, height, 70.0, speed=speed, cadence=cadence)
     trial, _ = walk_to_trial(simulate_walk(subj, seconds, np.random.default_rng(seed)))
@@ -51,7 +43,7 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=30.0)
     a = ap.parse_args()
     cols = {}
-    for name, tr in real_trials(a.shared).items():
+    for name, tr in mocap.shared_healthy_trials(a.shared).items():
         st = gaitstats.gait_statistics(tr)
         cols[f"{name} (real)"] = st
         cols[f"sim @ {name}"] = simulated(st["speed"], st["cadence"], tr.height or 1.65, a.seconds)

@@ -43,18 +43,18 @@ relative to the feet (``gaitstab_ros.stability.margins``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from gaitstab_ros.sim import kinematics as kin
-from gaitstab_ros.sim.gait_cycles import SIDE_ANGLES, GaitCycle, gait_cycle
+from gaitstab_ros.sim.gait_cycles import fourier_eval, gait_cycle
 from gaitstab_ros.sim.profiles import Body, GaitProfile, Subject
-from gaitstab_ros.sim.scene import Rollator
-from gaitstab_ros.sim.walker import EVENT_FREEZE, EVENT_LURCH, EVENT_RELEASE, EVENT_STUMBLE, Strike
-from gaitstab_ros.types import GaitPhase
+from gaitstab_ros.sim.body import two_link_knee
+from gaitstab_ros.sim.walker import (EVENT_FREEZE, EVENT_LURCH, EVENT_RELEASE, EVENT_STUMBLE, SampledWalk, Strike,
+                                     _Event, schedule_events)
 
 GRAVITY = 9.81
 DT = 0.01  # [s] sampling step of the walk
@@ -127,7 +127,7 @@ MIN_CLEARANCE = 0.012              # [m] at 1.65 m body height; real minimum toe
 
 
 @dataclass
-class KinematicWalk:
+class KinematicWalk(SampledWalk):
     """The walker's output, sampled every ``DT`` s in ``odom`` (metres, seconds, radians).
 
     ``points[name]`` (N, 3) for ``{hip,knee,ankle,heel,ball,toe}_{left,right}``, ``pelvis`` (hip-centre
@@ -160,60 +160,17 @@ class KinematicWalk:
         """Mean CoM height [m]: the inverted-pendulum length for Hof's XCoM."""
         return float(np.mean(self.com3[:, 2]))
 
-    def _interp(self, arr: np.ndarray, t) -> np.ndarray:
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        if arr.ndim == 1:
-            return np.interp(t, self.t, arr)
-        return np.stack([np.interp(t, self.t, arr[:, j]) for j in range(arr.shape[1])], axis=-1)
-
     def point_at(self, name: str, t) -> np.ndarray:
         return self._interp(self.points[name], t)
-
-    def com_at(self, t) -> np.ndarray:
-        return self._interp(self.com, t)
 
     def com3_at(self, t) -> np.ndarray:
         return self._interp(self.com3, t)
 
-    def com_vel_at(self, t) -> np.ndarray:
-        return self._interp(self.com_vel, t)
-
-    def rollator_at(self, t) -> np.ndarray:
-        return self._interp(self.rollator, t)
-
-    def rollator_vel_at(self, t) -> np.ndarray:
-        return self._interp(self.rollator_vel, t)
-
     def trunk_pitch_at(self, t) -> np.ndarray:
         return self._interp(self.trunk_pitch, t)
 
-    def _nearest(self, arr: np.ndarray, t) -> np.ndarray:
-        idx = np.clip(np.searchsorted(self.t, np.atleast_1d(t) - DT / 2), 0, len(self.t) - 1)
-        return arr[idx]
-
-    def hands_on_at(self, t) -> np.ndarray:
-        return self._nearest(self.hands_on, t)
-
-    def events_at(self, t) -> np.ndarray:
-        return self._nearest(self.events, t)
-
     def contact_at(self, t) -> np.ndarray:
         return self._nearest(self.contact, t)
-
-    def phase_at(self, t) -> np.ndarray:
-        """Ground-truth ``GaitPhase`` values (uint8) at ``t`` from the foot contacts.
-
-        A double support is named after the foot whose heel strike began it.
-        """
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        ts = np.array([s.t for s in self.strikes])
-        i = np.clip(np.searchsorted(ts, t, side="right") - 1, 0, len(ts) - 1)
-        side = np.array([s.side for s in self.strikes])[i]
-        ds = (t - ts[i]) < np.array([s.ds for s in self.strikes])[i]
-        phase = np.where(side == LEFT,
-                         np.where(ds, GaitPhase.LEFT_DOUBLE_SUPPORT, GaitPhase.LEFT_STANCE_RIGHT_SWING),
-                         np.where(ds, GaitPhase.RIGHT_DOUBLE_SUPPORT, GaitPhase.RIGHT_STANCE_LEFT_SWING))
-        return phase.astype(np.uint8)
 
     def foot_at(self, side: int, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One foot at ``t``: centre (M, 2) [m] (midway heel-toe), heading (M,) [rad], sole lift (M,) [m]."""
@@ -228,37 +185,18 @@ class KinematicWalk:
 # ----------------------------------------------------------------------------------------------------------
 # Events
 # ----------------------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class _Event:
-    kind: int
-    t0: float
-    duration: float
-    sign: float = 1.0
-    fall: bool = False
-
-
 def _schedule_events(p: GaitProfile, kg: KinematicGait, t_start: float, t_end: float,
                      rng: np.random.Generator) -> list[_Event]:
-    """Non-overlapping events from the profile's Poisson rates, at least 2 s apart (6 s after a fall)."""
-    kinds = [(EVENT_STUMBLE, p.stumble_rate, (0.12, 0.25)), (EVENT_FREEZE, p.freeze_rate, p.freeze_duration),
-             (EVENT_RELEASE, p.release_rate, p.release_duration), (EVENT_LURCH, p.lurch_rate, (0.3, 0.5))]
-    cand: list[_Event] = []
-    for kind, rate, (dmin, dmax) in kinds:
-        if rate <= 0:
-            continue
-        n = rng.poisson(rate * (t_end - t_start) / 60.0)
-        for t0 in np.sort(rng.uniform(t_start, t_end, size=n)):
-            fall = kind in (EVENT_STUMBLE, EVENT_LURCH) and rng.random() < kg.fall_share
-            cand.append(_Event(kind, float(t0), float(rng.uniform(dmin, dmax)), float(rng.choice([-1.0, 1.0])),
-                               bool(fall)))
-    cand.sort(key=lambda e: e.t0)
-    out: list[_Event] = []
-    busy_until = -math.inf
-    for e in cand:
-        if e.t0 >= busy_until:
-            out.append(e)
-            busy_until = e.t0 + e.duration + (8.0 if e.fall else 2.0)
-    return out
+    """The walk's events (``walker.schedule_events``): lurches of 0.3-0.5 s, at least 2 s apart, 8 s after a
+    fall, a share ``kg.fall_share`` of trips and lurches ending in a fall."""
+    return schedule_events(p, t_start, t_end, rng, lurch_duration=(0.3, 0.5), gap=2.0, fall_share=kg.fall_share,
+                           fall_gap=8.0)
+
+
+def _backward_runs(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where a periodic coordinate (one cycle of samples) starts and stops decreasing: (starts, stops)."""
+    back = np.gradient(np.unwrap(x)) < 0
+    return np.flatnonzero(back & ~np.roll(back, 1)), np.flatnonzero(~back & np.roll(back, 1))
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -279,30 +217,25 @@ class _Cycle:
         # stance: from when the heel starts moving backwards relative to the pelvis (it has stopped on the floor)
         # to when the toe stops doing so (it leaves the floor): a foot on the floor moves back at the pelvis's
         # speed. (The ankle would keep the foot down through the heel rise, well after the real toe-off.)
-        self.stance_phase = []
+        stance_phase = []
         m = len(phi)
         for leg in legs:
-            def runs(x):
-                back = np.gradient(np.unwrap(x)) < 0
-                on = np.flatnonzero(back & ~np.roll(back, 1))
-                off = np.flatnonzero(~back & np.roll(back, 1))
-                return back, on, off
-            back_h, on_h, _ = runs(leg.heel[:, 0])
-            back_t, _, off_t = runs(leg.toe[:, 0])
-            # the longest backward run of the heel starts the stance; the toe's run that contains it ends it
+            on_h, _ = _backward_runs(leg.heel[:, 0])
+            _, off_t = _backward_runs(leg.toe[:, 0])
+            # the longest backward run of the heel starts the stance; the first toe lift after it that leaves at
+            # least a third of the cycle ends it
             best = (0, 0, 0)
             for o1 in on_h:
                 later = [((o2 - o1) % m, o2) for o2 in off_t if (o2 - o1) % m > 0]
                 if later:
                     d, o2 = min(later)
-                    # the first toe lift after the heel strike that leaves at least a third of the cycle
                     cands = sorted(x for x in later if x[0] > m // 3)
                     if cands:
                         d, o2 = cands[0]
                     if d > best[0]:
                         best = (d, o1, o2)
-            self.stance_phase.append((phi[best[1]], phi[best[2]]))
-        (l_on, l_off), (r_on, r_off) = self.stance_phase
+            stance_phase.append((phi[best[1]], phi[best[2]]))
+        (l_on, l_off), (r_on, r_off) = stance_phase
         # express contacts relative to the right heel strike of the cycle
         self.r_on, self.r_off, self.l_on, self.l_off = r_on, r_off, l_on, l_off
         # natural step length and width of the cycle at this body (heels at the strikes)
@@ -319,7 +252,6 @@ class _Cycle:
         self.l_hs = (l_on - r_on) % 1.0
 
     def angle(self, name: str, phi: np.ndarray) -> np.ndarray:
-        from gaitstab_ros.sim.gait_cycles import fourier_eval
         return fourier_eval(self.coef[name], phi)
 
     def legs(self, phi_l: np.ndarray, phi_r: np.ndarray, amp, add_off, flex_off=(0.0, 0.0), knee_gain=1.0,
@@ -329,10 +261,7 @@ class _Cycle:
         the foot outwards), hip flexion offsets and a knee-flexion gain."""
         body, p = self.body, self.p
         amp = np.broadcast_to(np.asarray(amp, float), np.shape(phi_r))
-        phi_mid = phi_r
-        rp = kin.pelvis_rotation(self._scaled("pelvis_tilt", phi_mid, amp),
-                                 self.angle("pelvis_list", phi_mid) * amp,
-                                 self.angle("pelvis_rotation", phi_mid) * amp)
+        rp = self.pelvis(phi_r, amp)
         out = []
         for side, phi in ((LEFT, phi_l), (RIGHT, phi_r)):
             s = SIDES[side]
@@ -348,6 +277,11 @@ class _Cycle:
                 knee = knee + extra.get(f"knee_{s}", 0.0)
             out.append(kin.leg_points(body, rp, s, flex, add, rot, knee, ankle, p.toe_out))
         return out[LEFT], out[RIGHT]
+
+    def pelvis(self, phi: np.ndarray, amp) -> np.ndarray:
+        """Pelvis orientation (N, 3, 3) at the (right-leg) phases ``phi``, its swings scaled by ``amp``."""
+        return kin.pelvis_rotation(self._scaled("pelvis_tilt", phi, amp), self.angle("pelvis_list", phi) * amp,
+                                   self.angle("pelvis_rotation", phi) * amp)
 
     def _scaled(self, name: str, phi, gain) -> np.ndarray:
         m = self.coef[name][0]
@@ -377,8 +311,6 @@ def _calibrated_amplitude(p: GaitProfile, body: Body, kg: KinematicGait) -> floa
     add their own), so the first guess from the cycle's natural step is corrected on short quiet walks of
     this body (no variability, no events): the secant of two walks.
     """
-    from dataclasses import replace
-
     quiet = replace(p, cv_step_length=0.0, cv_step_time=0.0, sd_step_width=0.0, stumble_rate=0.0, freeze_rate=0.0,
                     release_rate=0.0, lurch_rate=0.0)
     cyc = _Cycle(quiet, body, kg)
@@ -432,8 +364,6 @@ def simulate_walk(subject: Subject, duration: float, rng: np.random.Generator, w
 class _Walk:
     def __init__(self, subject: Subject, duration: float, rng: np.random.Generator, warmup: float, tail: float,
                  laser_x: float, amp: float | None = None, kg: KinematicGait = KinematicGait()):
-        from dataclasses import replace
-
         p = subject.profile
         self.kg = kg
         self.s, self.b = subject, subject.body
@@ -450,14 +380,14 @@ class _Walk:
 
     # -- the stride clock and per-stride parameters -------------------------------------------------------
     def _clock(self):
-        """Clock phase u(t) [strides] (integer = right heel strike of the clock), per-sample amplitude, hip
-        adduction offsets, flexion offsets, knee gain, DS share and event masks."""
+        """Clock phase u(t) [strides] (integer = right heel strike of the clock), per-sample amplitude factor,
+        hip adduction and flexion offsets (N, 2) [rad], and the freeze / release event bits; sets the freeze and
+        release envelopes ``self.freeze`` / ``self.release``."""
         p, rng, n, t = self.p, self.rng, self.n, self.t
         cyc = self.cyc
         amp0 = self.amp if self.amp is not None else _calibrated_amplitude(p, self.b, self.kg)
         add0 = (p.step_width - cyc.step_width) / 2 / self.b.leg_length
         T0 = 2 * p.step_time
-        rate = np.empty(n)
         amp = np.empty(n)
         add = np.empty((n, 2))
         flex = np.empty((n, 2))
@@ -467,7 +397,6 @@ class _Walk:
         ad_k = [add0, add0]
         fl_k = [0.0, 0.0]
         ev = np.zeros(n, dtype=np.uint8)
-        speed_gain = np.ones(n)
         freeze = np.zeros(n)
         release = np.zeros(n)
         for e in self.events:
@@ -491,13 +420,11 @@ class _Walk:
             f = freeze[i]
             # a freeze: quick small steps in place; a release: hesitant, shorter, slower steps
             T_i = T_k * (1.0 - 0.45 * f) * (1.0 + 0.25 * release[i])
-            rate[i] = 1.0 / T_i
             amp[i] = a_k * (1.0 - 0.88 * f) * (1.0 - 0.35 * release[i])
             add[i] = ad_k
             flex[i] = fl_k
             us[i] = u
-            u += DT * rate[i]
-        self.amp_plain = amp.copy()
+            u += DT * (1.0 / T_i)
         return us, _smooth(amp, 0.25), np.column_stack([_smooth(add[:, 0], 0.3), _smooth(add[:, 1], 0.3)]), \
             np.column_stack([_smooth(flex[:, 0], 0.3), _smooth(flex[:, 1], 0.3)]), ev
 
@@ -548,8 +475,7 @@ class _Walk:
         self._lane_keep(world)
         pelvis = world["pelvis"]
         # trunk: pelvis tilt + lumbar angles of the cycle, the profile's stoop and the events
-        rp = kin.pelvis_rotation(cyc._scaled("pelvis_tilt", phi_r, amp), cyc.angle("pelvis_list", phi_r) * amp,
-                                 cyc.angle("pelvis_rotation", phi_r) * amp)
+        rp = cyc.pelvis(phi_r, amp)
         ext = cyc._scaled("lumbar_extension", phi_r, amp) - tl["pitch"]
         bend = cyc.angle("lumbar_bending", phi_r) * amp - tl["roll"]
         axes = kin.trunk_axes(rp, ext, bend, cyc.angle("lumbar_rotation", phi_r) * amp)
@@ -570,9 +496,8 @@ class _Walk:
         strikes = _strikes(contact, t)
         keep = t >= 0.0
         cut = lambda a: a[keep]  # noqa: E731
-        first = [s for s in strikes if s.t + s.ds >= 0.0 or s.t >= 0.0]
-        prior = [s for s in strikes if s.t < 0.0]
-        strikes = (prior[-1:] + [s for s in first if s not in prior[-1:]]) if prior else first
+        before = [i for i, s in enumerate(strikes) if s.t < 0.0]
+        strikes = strikes[before[-1]:] if before else strikes  # from the strike the cut walk starts in
         return KinematicWalk(self.s, t[keep], {k: cut(v) for k, v in world.items()}, cut(com3), cut(com_vel),
                               cut(pitch), cut(roll), cut(rollator), cut(rv), cut(hands), cut(ev), cut(contact),
                               strikes, cyc.name)
@@ -590,11 +515,9 @@ class _Walk:
         return np.column_stack(out)
 
     @staticmethod
-    def _remap(tl: dict, src: np.ndarray, start: int, skip=()) -> None:
+    def _remap(tl: dict, src: np.ndarray, start: int) -> None:
         """Re-time every per-sample series from sample ``start`` on: sample i takes the value at ``src[i]``."""
-        for k, v in tl.items():
-            if k in skip:
-                continue
+        for v in tl.values():
             v[start:] = v[src[start:]]
 
     # -- the body follows the loaded foot -------------------------------------------------------------
@@ -746,7 +669,7 @@ class _Walk:
         src[i_c:i_land + 1] = np.round(i_c + (w - i_c) * (j - i_c) / (i_land - i_c)).astype(int)
         src[i_land + 1:] = np.clip(np.arange(i_land + 1, n) - (i_land - j), 0, n - 1)
         self._remap(tl, src, i_c)
-        lead = roll_on[-1] - (on + base + ((tl[f"phi_{ss}"][i_land] - on - base)))
+        lead = roll_on[-1] - tl[f"phi_{ss}"][i_land]
         tl[f"phi_{ss}"][i_c:i_land + 1] = roll_on
         fade = np.clip(1.0 - (t[i_land + 1:] - t[i_land]) / (2 * self.p.step_time), 0.0, 1.0)
         tl[f"phi_{ss}"][i_land + 1:] += lead * fade * fade * (3 - 2 * fade)
@@ -833,11 +756,10 @@ class _Walk:
     # -- the rollator ---------------------------------------------------------------------------------
     def _rollator(self, com3: np.ndarray, world: dict, t: np.ndarray, ev: np.ndarray, tl: dict):
         """base_link origin (N, 2) in odom, forward speed (N,), hands on (N,)."""
-        p, b = self.p, self.b
+        p = self.p
         n = len(t)
         target = com3[:, 0] - self.laser_x + p.distance  # the LRF stays ``distance`` ahead of the CoM
         hands = tl["release"] < 0.5
-        hands = hands.astype(bool)
         x = np.empty(n)
         v = np.empty(n)
         x[0], v[0] = target[0], p.speed
@@ -858,12 +780,8 @@ class _Walk:
         return np.column_stack([x, y]), v, hands
 
 
-_HANDLES = Rollator().handles  # grip centres in base_link [m] (x, +-y, z)
-
-
 def _knee_ik(hip: np.ndarray, ankle: np.ndarray, body: Body, foot_dir: np.ndarray, keep_z: bool = False) -> np.ndarray:
     """Knee (M, 3) between hip and ankle, bending towards ``foot_dir`` (its horizontal part unless ``keep_z``)."""
-    from gaitstab_ros.sim.body import two_link_knee
     f = np.array(foot_dir, dtype=float)
     if not keep_z:
         f[:, 2] = 0.0
@@ -924,9 +842,7 @@ def _load_share(contact: np.ndarray, t: np.ndarray) -> np.ndarray:
             while j < n and both[j]:
                 j += 1
             prev = contact[i - 1] if i > 0 else np.array([True, False])
-            lead = 1 if (prev[0] and not prev[1]) else 0  # the foot that was off before is the leading one
-            if prev[0] and prev[1]:
-                lead = 1
+            lead = 1 if prev[0] else 0  # the right foot leads unless only it was down before
             m = j - i
             s = (np.arange(m) + 0.5) / m
             s = s * s * (3 - 2 * s)

@@ -556,3 +556,15 @@ def static_height(trc_path) -> float:
         names = [*_SINGLE["vertex"], *_candidates("shoulder_left"), *_candidates("shoulder_right")]
         raise MocapError(f"{path.name}: no vertex or shoulder marker (any of {', '.join(names)})")
     return float(np.nanmedian(np.concatenate(sh))) / SHOULDER_HEIGHT_RATIO
+
+
+def shared_healthy_trials(real_dir) -> dict[str, LandmarkTrial]:
+    """The real healthy walks of the project's shared recordings (``../shared/data/real``), with their best
+    contacts: kineticstoolkit's Vicon walk (its own Foot Strike / Foot Off events) and OpenSim's Rajagopal walk
+    (height from its static trial, contacts from its force plates)."""
+    real_dir = Path(real_dir)
+    k = read_c3d(real_dir / "kineticstoolkit_walk.c3d.zip")
+    osim = real_dir / "opensim"
+    r = read_trc(osim / "rajagopal_motion_capture_walk.trc", height=static_height(osim / "rajagopal_static_walk_1.trc"))
+    r.events = grf_events(osim / "rajagopal_grf_walk.mot")
+    return {"kineticstoolkit": k, "rajagopal": r}

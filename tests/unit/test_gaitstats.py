@@ -14,50 +14,22 @@ from gaitstab_ros.sim.mocap import LandmarkTrial, grf_events, read_c3d, read_trc
 from gaitstab_ros.stability import margins
 from gaitstab_ros.types import GaitPhase
 
-REAL = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "real"
-KTK = REAL / "kineticstoolkit_walk.c3d.zip"
-RAJ = REAL / "opensim" / "rajagopal_motion_capture_walk.trc"
-RAJ_STATIC = REAL / "opensim" / "rajagopal_static_walk_1.trc"
-RAJ_GRF = REAL / "opensim" / "rajagopal_grf_walk.mot"
-needs_real = pytest.mark.skipif(not (KTK.is_file() and RAJ.is_file()), reason="shared real recordings not present")
+from synthetic_gait import KTK, RAJ, RAJ_GRF, RAJ_STATIC, REAL, marker_name, needs_real, synthetic_walk  # noqa: F401
 
-V, STEP, DS, WIDTH, SWAY, RATE = 1.0, 0.55, 0.10, 0.12, 0.02, 100.0
+V, STEP, DS, WIDTH, SWAY = 1.0, 0.55, 0.10, 0.12, 0.02
 
 
 def synthetic(duration=3.3, knee_lean_deg=None) -> LandmarkTrial:
-    """A walker at V m/s, steps of STEP s, double supports of DS s, heels WIDTH apart, pelvis sway +-SWAY;
-    flat rigid feet (markers 2 cm up), with its exact events. Built through ``trial_from_markers`` (PiG
-    names, walk frame as lab frame)."""
-    t = np.arange(0.0, duration, 1.0 / RATE)
-    stride = 2 * STEP
-    pelvis = np.column_stack([V * t, SWAY * np.sin(2 * np.pi * t / stride), np.full_like(t, 0.95)])
-    m, events = {}, []
-    for side, sign, first in (("L", 1.0, 0.0), ("R", -1.0, STEP)):
-        strikes = first + stride * np.arange(-2, int(duration / stride) + 3)
-        offs = strikes + STEP + DS
-        place = V * strikes + 0.25
-        x, z = np.empty_like(t), np.full_like(t, 0.02)
-        for k in range(len(strikes) - 1):
-            st = (t >= strikes[k]) & (t < offs[k])
-            x[st] = place[k]
-            sw = (t >= offs[k]) & (t < strikes[k + 1])
-            u = (t[sw] - offs[k]) / (strikes[k + 1] - offs[k])
-            x[sw] = place[k] + (place[k + 1] - place[k]) * (1 - np.cos(np.pi * u)) / 2
-            z[sw] = 0.02 + 0.06 * np.sin(np.pi * u)
-        heel = np.column_stack([x, np.full_like(t, sign * WIDTH / 2), z])
-        ankle = heel + [0.06, 0.0, 0.07]
-        knee = (ankle + pelvis + [0.0, sign * 0.09, -0.10]) / 2 + [0.03, 0.0, 0.0]
-        if knee_lean_deg is not None:
-            knee = ankle + [0.38 * np.tan(np.radians(knee_lean_deg)), 0.0, 0.38]
-        m.update({f"{side}HEE": heel, f"{side}TOE": heel + [0.20, 0.0, 0.0],
-                  f"{side}MT5": heel + [0.16, sign * 0.045, 0.0], f"{side}ANK": ankle, f"{side}KNE": knee,
-                  f"{side}ASI": pelvis + [0.07, sign * 0.12, 0.0],
-                  f"{side}PSI": pelvis + [-0.10, sign * 0.045, 0.03], f"{side}SHO": pelvis + [0.0, sign * 0.18, 0.50]})
-        name = "left" if side == "L" else "right"
-        events += [(float(a), name, "strike") for a in strikes if 0.2 < a < duration - 0.2]
-        events += [(float(a), name, "off") for a in offs if 0.2 < a < duration - 0.2]
+    """``synthetic_walk`` at V m/s, steps of STEP s, double supports of DS s, heels WIDTH apart, pelvis sway
+    +-SWAY, with its exact events, built through ``trial_from_markers`` (Plug-in-Gait names, walk frame as lab
+    frame); ``knee_lean_deg`` puts each knee 0.38 m above its ankle, leaning by that angle."""
+    t, pts, events = synthetic_walk(duration, V, STEP, DS, WIDTH, SWAY)
+    if knee_lean_deg is not None:
+        for side in ("left", "right"):
+            pts[f"knee_{side}"] = pts[f"ankle_{side}"] + [0.38 * np.tan(np.radians(knee_lean_deg)), 0.0, 0.38]
+    m = {marker_name(k, "pig"): v for k, v in pts.items()}
     return trial_from_markers("synthetic", t, list(m), np.stack(list(m.values()), axis=1), height=1.70,
-                              events=sorted(events))
+                              events=events)
 
 
 # ----------------------------------------------------------------------------------------------------------

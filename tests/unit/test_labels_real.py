@@ -19,11 +19,7 @@ HEADROOM = 0.05  # [m] below the worst real healthy frame in each phase
 def _trials():
     if not SHARED.exists():
         pytest.skip("needs ../shared/data/real")
-    k = mocap.load_trial(SHARED / "kineticstoolkit_walk.c3d.zip")
-    h = mocap.static_height(SHARED / "opensim" / "rajagopal_static_walk_1.trc")
-    r = mocap.load_trial(SHARED / "opensim" / "rajagopal_motion_capture_walk.trc", height=h)
-    r.events = mocap.grf_events(SHARED / "opensim" / "rajagopal_grf_walk.mot")
-    return {"kineticstoolkit": k, "rajagopal": r}
+    return mocap.shared_healthy_trials(SHARED)
 
 
 @pytest.mark.parametrize("name", ["kineticstoolkit", "rajagopal"])
