@@ -1,18 +1,22 @@
-"""Body kinematics from a walk: ankles, knees and the shanks at scan height; trunk, arms and head keypoints.
+"""Body points of a walk at sensor stamps: legs, the shanks at scan height, trunk, arms and head keypoints.
 
-Everything is vectorised over an array of times and returned in the ``odom`` frame (metres). The legs
-follow the feet of ``WalkTrajectory``; the knee comes from two-segment inverse kinematics between hip
-and ankle (bending forward), so the shank at the LRF height is *not* above the foot: it leans with the
-tibia, as on a real leg.
+Everything is vectorised over an array of times and returned in the ``odom`` frame (metres). The legs are
+the walk's kinematic chain (``gait_walker``: real joint-angle gait cycles), so the shank at the LRF height is
+*not* above the foot: it leans with the tibia, as on a real leg.
 """
 
 from __future__ import annotations
+
+from typing import TYPE_CHECKING
 
 
 import numpy as np
 
 from gaitstab_ros.sim.scene import Rollator
-from gaitstab_ros.sim.walker import LEFT, RIGHT, WalkTrajectory
+if TYPE_CHECKING:
+    from gaitstab_ros.sim.gait_walker import KinematicWalk as WalkTrajectory
+
+LEFT, RIGHT = 0, 1
 
 KEYPOINT_NAMES = ("nose", "neck", "left_shoulder", "right_shoulder", "left_elbow", "right_elbow",
                   "left_wrist", "right_wrist", "left_hip", "right_hip")
@@ -34,43 +38,25 @@ def two_link_knee(hip: np.ndarray, ankle: np.ndarray, l_thigh: float, l_shank: f
 
 
 def com_height_at(traj: WalkTrajectory, t) -> np.ndarray:
-    """Vertical CoM [m]: highest at mid single support, lowest in double support (about 2 cm bob)."""
-    t = np.atleast_1d(np.asarray(t, dtype=float))
-    ts = np.array([s.t for s in traj.strikes])
-    ds = np.array([s.ds for s in traj.strikes])
-    i = np.clip(np.searchsorted(ts, t, side="right") - 1, 0, len(ts) - 2)
-    t_ss0 = ts[i] + ds[i]
-    u = np.clip((t - t_ss0) / np.maximum(ts[i + 1] - t_ss0, 1e-3), 0.0, 1.0)
-    bob = 0.012 * traj.subject.body.height * traj.subject.profile.step_length
-    return traj.subject.body.com_height - 0.02 + bob * np.sin(np.pi * u)
+    """Vertical CoM [m] of the segmental body model at ``t``."""
+    return traj.com3_at(t)[:, 2]
 
 
 def pelvis_at(traj: WalkTrajectory, t) -> np.ndarray:
-    """Pelvis centre (M, 3): under the CoM, behind it by the part of the lean that the trunk carries."""
-    com = traj.com_at(t)
-    lean = traj.lean_at(t)
-    body = traj.subject.body
-    # hips a little lower than standing (older adults walk with slightly bent knees), bobbing with the CoM
-    z = 0.91 * body.leg_length + (com_height_at(traj, t) - (body.com_height - 0.02))
-    return np.column_stack([com[:, 0] - 0.7 * lean, com[:, 1], z])
+    """Pelvis centre (M, 3): the midpoint of the hip joint centres."""
+    return traj.point_at("pelvis", t)
 
 
 def legs_at(traj: WalkTrajectory, t) -> dict[str, dict[str, np.ndarray]]:
-    """Per leg (``left``/``right``): ``hip``, ``knee``, ``ankle`` (M, 3) and the foot ``centre`` (M, 2), ``heading``."""
-    body = traj.subject.body
+    """Per leg (``left``/``right``): ``hip``, ``knee``, ``ankle``, ``heel``, ``toe`` (M, 3), the foot ``centre``
+    (M, 2), ``heading`` (M,) and sole ``lift`` (M,), interpolated from the walk's kinematic chain."""
     t = np.atleast_1d(np.asarray(t, dtype=float))
-    pelvis = pelvis_at(traj, t)
     out = {}
-    for side, name, sign in ((LEFT, "left", 1.0), (RIGHT, "right", -1.0)):
-        centre, heading, lift, _stance = traj.foot_at(side, t)
-        rise = traj.heel_rise_at(side, t)
-        fwd = np.column_stack([np.cos(heading), np.sin(heading)])
-        ankle_xy = centre - 0.25 * body.foot_length * fwd + (rise * 0.3)[:, None] * fwd
-        ankle = np.column_stack([ankle_xy, body.ankle_height + lift + rise])
-        hip = pelvis + np.array([0.0, sign * body.hip_width / 2, 0.0])
-        bend = np.column_stack([fwd, np.zeros(len(t))])
-        knee = two_link_knee(hip, ankle, body.thigh_length, body.shank_length, bend)
-        out[name] = {"hip": hip, "knee": knee, "ankle": ankle, "centre": centre, "heading": heading, "lift": lift}
+    for side, name in ((LEFT, "left"), (RIGHT, "right")):
+        centre, heading, lift = traj.foot_at(side, t)
+        leg = {k: traj.point_at(f"{k}_{name}", t) for k in ("hip", "knee", "ankle", "heel", "toe")}
+        leg.update(centre=centre, heading=heading, lift=lift)
+        out[name] = leg
     return out
 
 
@@ -90,33 +76,28 @@ def shank_at_height(leg: dict[str, np.ndarray], height: float) -> tuple[np.ndarr
 def upper_body_at(traj: WalkTrajectory, t, rollator: Rollator) -> dict[str, np.ndarray]:
     """3D keypoints (M, 3) in odom for ``KEYPOINT_NAMES``, plus ``trunk_pitch`` (M,) [rad] and ``torso_center``.
 
-    The trunk leans forward more when the user carries a lean on the handles; wrists sit on the handle
-    grips while the hands are on, and hang beside the hips otherwise.
+    Neck, nose, shoulders and hips come from the walk's trunk and pelvis; wrists sit on the handle grips
+    while the hands are on (within the arms' reach), and hang beside the hips otherwise; elbows by inverse
+    kinematics.
     """
     body = traj.subject.body
     t = np.atleast_1d(np.asarray(t, dtype=float))
     m = len(t)
-    pelvis = pelvis_at(traj, t)
-    trunk = body.neck_height - body.leg_length
-    lean = traj.lean_at(t)
-    pitch = 0.12 + np.arcsin(np.clip(1.6 * lean / trunk, -0.9, 0.9))  # older adults stoop a little
-    up = np.column_stack([np.sin(pitch), np.zeros(m), np.cos(pitch)])
     lat = np.array([0.0, 1.0, 0.0])
-    neck = pelvis + trunk * up
-    kp = {"neck": neck}
-    kp["nose"] = neck + (body.nose_height - body.neck_height) * up + np.array([0.09, 0.0, 0.0]) * body.height / 1.65
+    kp = {"neck": traj.point_at("neck", t), "nose": traj.point_at("nose", t)}
+    hips = {s: traj.point_at(f"hip_{s}", t) for s in ("left", "right")}
+    rx = traj.rollator_at(t)
+    on = traj.hands_on_at(t).astype(float)[:, None]
+    reach = body.upper_arm_length + body.forearm_length
     for name, sign in (("left", 1.0), ("right", -1.0)):
-        sh = neck - 0.035 * up + sign * (body.shoulder_width / 2) * lat
+        sh = traj.point_at(f"shoulder_{name}", t)
         kp[f"{name}_shoulder"] = sh
-        kp[f"{name}_hip"] = pelvis + sign * (body.hip_width / 2 + 0.02) * lat
-        # wrist: on the grip (rollator frame) or hanging
-        rx = traj.rollator_at(t)
+        # the hip keypoint of a pose detector sits a little outside the hip joint centre
+        kp[f"{name}_hip"] = hips[name] + sign * 0.02 * lat
         hx, hy, hz = rollator.handles
         grip = np.column_stack([rx[:, 0] + hx, rx[:, 1] + sign * hy, np.full(m, hz)])
-        hang = sh + np.array([0.12, sign * 0.05, -(body.upper_arm_length + body.forearm_length) * 0.92])
-        on = traj.hands_on_at(t).astype(float)[:, None]
+        hang = sh + np.array([0.12, sign * 0.05, -reach * 0.92])
         wrist = on * grip + (1 - on) * hang
-        reach = body.upper_arm_length + body.forearm_length
         d = wrist - sh
         dn = np.linalg.norm(d, axis=1, keepdims=True)
         wrist = sh + d * np.minimum(1.0, 0.98 * reach / np.maximum(dn, 1e-6))  # arms cannot stretch
@@ -124,6 +105,6 @@ def upper_body_at(traj: WalkTrajectory, t, rollator: Rollator) -> dict[str, np.n
         elbow = two_link_knee(sh, wrist, body.upper_arm_length, body.forearm_length, bend)
         kp[f"{name}_wrist"] = wrist
         kp[f"{name}_elbow"] = elbow
-    kp["trunk_pitch"] = pitch
+    kp["trunk_pitch"] = traj.trunk_pitch_at(t)
     kp["torso_center"] = np.mean([kp[n] for n in TORSO_KEYPOINTS], axis=0)
     return kp

@@ -119,6 +119,8 @@ RECOVERY_TIME = (0.25, 0.38)       # [s] swing of the recovery step after the st
 RECOVERY_MAX_STEP = 0.85           # [leg lengths] longest recovery step
 FOOT_SPEED_LIMIT = 4.5             # [m/s] peak foot speed a swing may reach (real peaks 3-5 m/s)
 FALL_COLLAPSE, FALL_STAND = 0.8, 1.5   # [s]
+FREEZE_TIP = (4.0, 12.0)           # [deg] forward tip of both legs at the end of a freeze
+LURCH_ADDUCTION = (10.0, 18.0)     # [deg] stance-hip adduction of a lateral loss of balance
 FALL_REST = (2.0, 4.0)             # [s] resting on the rollator
 # The user keeps to the middle of the corridor: each step's width offset steers by this share of the
 # pelvis's lateral offset (at most LANE_MAX_SHIFT [m] per step).
@@ -453,7 +455,13 @@ class _Walk:
                 f = self._fall_plan(t_fall, t, tl)
                 if f is not None:
                     falls.append(f)
-        # freeze: the trunk bends towards the handles that the rollator carries away; release: upright
+        # freeze: the trunk bends towards the handles and the body tips forward over the forefeet as the hands
+        # go on with the rollator (the forward lean of freezing of gait that precedes its falls); release: upright
+        for e in self.events:
+            if e.kind == EVENT_FREEZE:
+                tip = math.radians(self.rng.uniform(*FREEZE_TIP)) * _bump(t, e.t0, 0.6 * e.duration, 0.4 * e.duration, 0.5)
+                tl["xflex_l"] -= tip
+                tl["xflex_r"] -= tip
         tl["pitch"] = tl["pitch"] + math.radians(28.0) * tl["freeze"] - math.radians(6.0) * tl["release"]
         contact = self._contacts(tl)
         extra = {f"{k}_{s}": tl[f"x{k}_{s}"] for k in ("flex", "add", "knee") for s in SIDES}
@@ -611,7 +619,7 @@ class _Walk:
         side = LEFT if (c[i0, LEFT] and not c[i0, RIGHT]) else RIGHT
         sgn = e.sign
         push = _bump(t, e.t0, 0.15, e.duration - 0.15, 0.6)
-        size = math.radians(self.rng.uniform(6.0, 10.0) * self.kg.lurch_size)
+        size = math.radians(self.rng.uniform(*LURCH_ADDUCTION) * self.kg.lurch_size)
         s, o = SIDES[side], SIDES[1 - side]
         # adduction of the right (stance) leg moves the pelvis to +y; the left leg's mirror image to -y
         tl[f"xadd_{s}"] += (sgn if side == RIGHT else -sgn) * size * push

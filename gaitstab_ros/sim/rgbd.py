@@ -3,7 +3,7 @@
 Depth: registered to the colour camera (same optical frame pose), rendered at reduced resolution (default
 80 x 60, one of the Kinect v1 depth modes) by ray casting ellipsoids (trunk, head, upper arms, forearms)
 and planes (floor, corridor walls); 16UC1 millimetres, 0 where the sensor has no data (closer than
-``range_min`` — the Kinect's near mode starts at 0.4 m —, beyond ``range_max``, in the projector's shadow
+``range_min`` (0.5 m), beyond ``range_max`` (4 m), in the projector's shadow
 beside depth edges, random holes). Noise grows with range squared (Khoshelham & Elberink 2012).
 
 Keypoints: projected into the 640 x 480 colour image with per-keypoint correlated pixel noise (set in metres
@@ -28,14 +28,14 @@ class CameraConfig:
 
     width: int = 640
     height: int = 480
-    fx: float = 525.0
-    fy: float = 525.0
+    fx: float = 585.0              # Kinect v1: 57 x 45 degree field of view at 640 x 480
+    fy: float = 585.0
     cx: float = 319.5
     cy: float = 239.5
     depth_width: int = 80
     depth_height: int = 60
-    range_min: float = 0.4
-    range_max: float = 3.5
+    range_min: float = 0.5            # Kinect v1 depth range [m]
+    range_max: float = 4.0
     rate: float = 30.0
     stamp_jitter: float = 0.003      # [s] SD of the frame stamps
     frame_drop: float = 0.01         # chance a frame is not delivered

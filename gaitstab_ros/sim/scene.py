@@ -72,13 +72,15 @@ class Rollator:
     """Geometry of the rollator in base_link [m] and where its sensors sit.
 
     ``laser``: the LRF at the rear crossbar, ``laser.z`` above the floor (the scan height, 0.3–0.4 m),
-    yaw = pi (looking back at the user's shanks). ``camera``: the RGB-D camera on a post between the
-    handles, yaw = pi, pitched up by 0.25 rad (``pitch`` is negative: nose up) to see the user's trunk.
+    yaw = pi (looking back at the user's shanks). ``camera``: the RGB-D camera (Kinect v1 class) on a post at the
+    front of the frame, 1.05 m high, yaw = pi, pitched up by 0.06 rad (``pitch`` is negative: nose up), so that
+    the trunk of a 1.4-1.8 m user walking at the usual distance is 0.8-1.0 m away (inside the Kinect's 0.5 m
+    minimum range) and shoulders to hips fit its 57 x 45 degree field of view.
     ``posts``: the frame tubes crossing the scan plane (x, y, radius). ``handles``: grip centres (x, ±y, z).
     """
 
     laser: Pose = Pose(-0.25, 0.0, 0.35, yaw=math.pi)
-    camera: Pose = Pose(-0.15, 0.0, 0.90, yaw=math.pi, pitch=-0.25)
+    camera: Pose = Pose(0.15, 0.0, 1.05, yaw=math.pi, pitch=-0.06)
     posts: tuple[tuple[float, float, float], ...] = ((-0.27, 0.28, 0.015), (-0.27, -0.28, 0.015))
     handles: tuple[float, float, float] = (-0.32, 0.24, 0.90)
 

@@ -43,7 +43,8 @@ from gaitstab_ros.sim.lrf import LrfConfig, LrfScene, cast, measure
 from gaitstab_ros.sim.profiles import Subject
 from gaitstab_ros.sim.rgbd import CameraConfig, DepthRenderer, KeypointDetector, depth_measure, quadric, segment_frame
 from gaitstab_ros.sim.scene import Pose, Rollator, Room, make_room, optical_rotation
-from gaitstab_ros.sim.walker import EVENT_NAMES, WalkTrajectory, simulate_walk
+from gaitstab_ros.sim.gait_walker import EVENT_FALL, EVENT_NAMES, simulate_walk
+from gaitstab_ros.sim.gait_walker import KinematicWalk as WalkTrajectory
 from gaitstab_ros.stability.margins import (LabelThresholds, convex_hull, episodes, extrapolated_com, is_double_support,
                                             label_frames, pad_polygons, signed_distance_batch)
 from gaitstab_ros.types import GaitPhase, StabilityLabel
@@ -176,15 +177,17 @@ def ground_truth(traj: WalkTrajectory, t: np.ndarray, setup: SensorSetup) -> Gro
     vel_w = traj.com_vel_at(t)
     com = com_w - rol
     com_vel = vel_w - np.column_stack([rol_v, np.zeros_like(rol_v)])
-    xcom = extrapolated_com(com, vel_w, body.com_height)
+    xcom = extrapolated_com(com, vel_w, traj.com_height)
     bos_list = bases_of_support(phase, feet, heading, body.foot_length, body.foot_width)
     polys = pad_polygons(bos_list)
     margin = signed_distance_batch(com, polys)
     xmargin = signed_distance_batch(xcom, polys)
     label = label_frames(margin, phase, setup.thresholds, xcom_margin=xmargin)
+    events = traj.events_at(t)
+    label[(events & EVENT_FALL) > 0] = StabilityLabel.FALL_RISK  # a fall is Fall Risk to its end
     return GroundTruth(t, phase, shank, shank_vel, tilt, feet, heading, lift, com, com_vel,
                        np.hypot(vel_w[:, 0], vel_w[:, 1]), xcom, margin, xmargin, label, rol, rol_v,
-                       traj.events_at(t), bos_list)
+                       events, bos_list)
 
 
 def bases_of_support(phase: np.ndarray, feet: np.ndarray, heading: np.ndarray, foot_length: float,
@@ -371,16 +374,19 @@ def _yaw_poses(x: np.ndarray, y: np.ndarray, z: np.ndarray, yaw: np.ndarray) -> 
 # The session
 # ----------------------------------------------------------------------------------------------------------
 def simulate_session(subject: Subject, duration: float, seed: int, path: Path | str | None = None,
-                     setup: SensorSetup = SensorSetup(), progress: Callable[[float], None] | None = None) -> SessionSummary:
+                     setup: SensorSetup = SensorSetup(), progress: Callable[[float], None] | None = None,
+                     walk: WalkTrajectory | None = None) -> SessionSummary:
     """Simulate ``duration`` s of ``subject`` with seed ``seed``; write the bag to ``path`` (if given).
 
     Independent random streams (walk, room, LRF, camera) are spawned from the seed, so the same seed gives
     the same bag and changing a sensor's settings does not change the walk. ``progress`` is called with the
-    fraction of the session done.
+    fraction of the session done. ``walk`` replaces the simulated walk by a given one (the same API as
+    ``gait_walker.KinematicWalk``, covering at least [0, duration]; e.g. real motion capture): the sensors
+    and the ground truth are made from it as from a simulated walk.
     """
     ss = np.random.SeedSequence(seed)
     rng_walk, rng_room, rng_lrf, rng_cam = (np.random.default_rng(s) for s in ss.spawn(4))
-    traj = simulate_walk(subject, duration, rng_walk, laser_x=setup.rollator.laser.x)
+    traj = walk if walk is not None else simulate_walk(subject, duration, rng_walk, laser_x=setup.rollator.laser.x)
     room = make_room(float(traj.rollator[-1, 0]) + 5.0, rng_room)
     t_scan = scan_times(duration, setup.lrf, rng_lrf)
     gt = ground_truth(traj, t_scan, setup)

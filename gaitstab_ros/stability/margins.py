@@ -181,24 +181,31 @@ class LabelThresholds:
     Following Lugade et al. 2011 (and the paper, which labels with "the average measures of the stability
     margins found in literature"), the threshold depends on the support phase:
 
-    * ``double_support`` (default 0 m): in double support the CoM of a stable walker lies inside the
-      two-foot hull (positive stability margin); a CoM outside it (ahead of the leading toes, behind the
-      trailing heel or beyond a lateral edge) is Fall Risk.
-    * ``single_support`` (default −0.16 m): in single support the CoM normally lies outside the small
+    * ``double_support`` (default −0.03 m): in double support the CoM of a stable walker lies inside the
+      two-foot hull (positive margin); real healthy walkers keep at least +0.033 m. A CoM more than 3 cm
+      outside the hull (ahead of the leading toes, behind the trailing heel or beyond a lateral edge) is
+      Fall Risk.
+    * ``single_support`` (default −0.25 m): in single support the CoM normally lies outside the small
       one-foot BoS, travelling from beside the stance heel to ahead of its toes, with a separation that
-      grows during the swing; Lugade reports this CoM separation as part of normal gait. Separations
-      beyond 16 cm are Fall Risk.
+      grows during the swing; Lugade reports this CoM separation as part of normal gait, and real healthy
+      walkers reach −0.167 m at the end of single support, where they lean into the next step.
+      Separations beyond 25 cm are Fall Risk.
     * ``xcom_double_support`` / ``xcom_single_support`` (default None: not used): optional extra
       thresholds on the signed distance of Hof's XCoM to the same BoS; a frame is also Fall Risk when it
-      is given and the XCoM distance is below it.
+      is given and the XCoM distance is below it. (Not used by default: the real healthy XCoM margins in
+      single support reach −0.46 … −0.52 m, too close to the values of real losses of balance to
+      separate them with one number.)
 
-    The values are this project's choices: they bound the envelope of the simulated healthy older adult
-    with a margin (docs/simulator.md shows the distributions), because Lugade's per-phase normative
-    means for rollator users are not available to us.
+    The values are derived from real healthy walking (issue 13; ``tests/unit/test_labels_real.py``): the
+    shared real trials (kineticstoolkit's Vicon walk, OpenSim's Rajagopal walk; segmental CoMs from their
+    markers) reach double-support margins of +0.033 … +0.047 m and single-support separations down to
+    −0.167 m, so the defaults leave 6 cm and 8 cm of headroom below the worst real healthy frame. (The
+    project's first thresholds, 0 / −0.16 m, were fitted to its first simulated walker and flagged real
+    healthy walking.) Lugade's per-phase normative means for rollator users are not available to us.
     """
 
-    double_support: float = 0.0
-    single_support: float = -0.16
+    double_support: float = -0.03
+    single_support: float = -0.25
     xcom_double_support: float | None = None
     xcom_single_support: float | None = None
 
@@ -206,13 +213,8 @@ class LabelThresholds:
         return asdict(self)
 
 
-# Thresholds derived from real healthy walking (issue 13; tests/unit/test_labels_real.py): the shared real
-# trials (kineticstoolkit's Vicon walk, OpenSim's Rajagopal walk; segmental CoMs from their markers) reach
-# double-support margins of +0.033 ... +0.047 m and single-support separations down to -0.167 m, so these
-# leave 6 cm and 8 cm of headroom below the worst real healthy frame. The shipped labels still use the
-# defaults above (with which the kineticstoolkit walk has Fall Risk frames) until the sessions move to the
-# walker from real gait (``sim.gait_walker``) and the model is retrained on it.
-REAL_HEALTHY_THRESHOLDS = LabelThresholds(double_support=-0.03, single_support=-0.25)
+# The defaults: derived from real healthy walking (see LabelThresholds).
+REAL_HEALTHY_THRESHOLDS = LabelThresholds()
 
 
 def is_double_support(phase) -> np.ndarray:
