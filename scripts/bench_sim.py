@@ -34,7 +34,7 @@ from gaitstab_ros.sim.rgbd import DepthRenderer, KeypointDetector, depth_measure
 from gaitstab_ros.sim.scene import make_room  # noqa: E402
 from gaitstab_ros.sim.session import (SensorSetup, _camera_frame, body_ellipsoids, camera_planes, ground_truth,  # noqa: E402
                                       scan_times, simulate_scans, simulate_session)
-from gaitstab_ros.sim.walker import simulate_walk  # noqa: E402
+from gaitstab_ros.sim.gait_walker import simulate_walk  # noqa: E402
 
 
 def stages(duration: float, seed: int = 0) -> dict[str, float]:

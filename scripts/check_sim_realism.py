@@ -1,11 +1,9 @@
 #!/usr/bin/env python3
-"""Compare the simulator with real recordings; prints the numbers quoted in docs/simulator.md.
+"""Compare the simulated scans with real ones; prints the numbers quoted in docs/simulator.md.
 
-1. Gait: the healthy profile's step length, step width, cadence, double-support share and pelvis lateral
-   sway against the real Vicon trial ``../shared/data/real/kineticstoolkit_walk.c3d.zip`` (Foot Strike /
-   Foot Off events, heel and pelvis markers), unzipped to a temporary folder at run time.
-2. Scans: leg cluster widths, range noise and drop-out rate of simulated scans against the real scans in
-   ``../shared/data/real/leg_tracker_*.bag``.
+Leg cluster widths, range noise and drop-out rate of simulated scans against the real scans in
+``../shared/data/real/leg_tracker_*.bag``. (The gait itself is compared with the real trials by
+``scripts/sim_realism_table.py``.)
 
 Usage: .venv/bin/python scripts/check_sim_realism.py [--shared PATH]
 """
@@ -16,7 +14,6 @@ import argparse
 import math
 import sys
 import tempfile
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -28,88 +25,6 @@ from gaitstab_ros.bag import BagReader  # noqa: E402
 from gaitstab_ros.sim.lrf import LrfConfig, measure  # noqa: E402
 from gaitstab_ros.sim.profiles import HEALTHY, make_subject  # noqa: E402
 from gaitstab_ros.sim.session import GT_GAIT, TOPIC_SCAN, SensorSetup, simulate_session  # noqa: E402
-from gaitstab_ros.sim.walker import simulate_walk  # noqa: E402
-from gaitstab_ros.types import GaitPhase  # noqa: E402
-
-
-# ----------------------------------------------------------------------------------------------------------
-# gait
-# ----------------------------------------------------------------------------------------------------------
-def c3d_gait(zip_path: Path) -> dict:
-    import ezc3d
-
-    with tempfile.TemporaryDirectory() as tmp:
-        with zipfile.ZipFile(zip_path) as z:
-            z.extractall(tmp)
-        c3d_file = next(Path(tmp).rglob("*.c3d"))
-        c = ezc3d.c3d(str(c3d_file))
-    labels = c["parameters"]["POINT"]["LABELS"]["value"]
-    rate = float(c["parameters"]["POINT"]["RATE"]["value"][0])
-    first = int(c["header"]["points"]["first_frame"])
-    pts = c["data"]["points"][:3] / 1000.0  # (3, markers, frames) [m]
-
-    def marker(name):
-        return pts[:, labels.index(name), :].T
-
-    ev = c["parameters"]["EVENT"]
-    times = np.asarray(ev["TIMES"]["value"])[1]
-    events = sorted(zip(times, ev["CONTEXTS"]["value"], ev["LABELS"]["value"]))
-    pelvis = np.mean([marker(n) for n in ("LASI", "RASI", "LPSI", "RPSI")], axis=0)
-    prog = np.nanargmax(np.abs(pelvis[-1, :2] - pelvis[0, :2]))  # progression axis (x or y)
-    lat = 1 - prog
-
-    def at(m, t):
-        return m[int(round(t * rate)) - first]
-
-    strikes = [(t, side) for t, side, lab in events if lab == "Foot Strike"]
-    heel = {"Left": marker("LHEE"), "Right": marker("RHEE")}
-    L, W, T = [], [], []
-    for (t0, s0), (t1, s1) in zip(strikes[:-1], strikes[1:]):
-        if s0 == s1:
-            continue
-        a, b = at(heel[s0], t0), at(heel[s1], t1)
-        L.append(abs(b[prog] - a[prog]))
-        W.append(abs(b[lat] - a[lat]))
-        T.append(t1 - t0)
-    # double support: from a foot strike to the other foot's next foot off
-    ds, cycle = [], []
-    for t, side, lab in events:
-        if lab != "Foot Strike":
-            continue
-        other = "Right" if side == "Left" else "Left"
-        off = [u for u, s, lb in events if s == other and lb == "Foot Off" and u > t]
-        if off:
-            ds.append(off[0] - t)
-        nxt = [u for u, s, lb in events if s == side and lb == "Foot Strike" and u > t]
-        if nxt:
-            cycle.append(nxt[0] - t)
-    y = pelvis[:, lat]
-    ok = np.isfinite(y)
-    tt = np.arange(len(y))[ok]
-    detr = y[ok] - np.polyval(np.polyfit(tt, y[ok], 1), tt)
-    return {"step_length": float(np.mean(L)), "step_width": float(np.mean(W)), "cadence": 60.0 / float(np.mean(T)),
-            "double_support": 2 * float(np.mean(ds)) / float(np.mean(cycle)),
-            "pelvis_sway_pp": float(np.ptp(detr)), "speed": float(np.mean(L) / np.mean(T)), "steps": len(L)}
-
-
-def sim_gait(seed: int = 0, duration: float = 60.0) -> dict:
-    from gaitstab_ros.sim.body import pelvis_at
-
-    subj = make_subject("h", HEALTHY)
-    traj = simulate_walk(subj, duration, np.random.default_rng(seed))
-    st = sorted((p.t_on, p.x, p.y) for side in (0, 1) for p in traj.placements[side] if 1.0 < p.t_on < duration)
-    a = np.array(st)
-    t = np.arange(1.0, duration, 0.01)
-    ph = traj.phase_at(t)
-    ds = np.isin(ph, [GaitPhase.LEFT_DOUBLE_SUPPORT, GaitPhase.RIGHT_DOUBLE_SUPPORT]).mean()
-    y = pelvis_at(traj, t)[:, 1]
-    # per stride peak-to-peak of the pelvis lateral position (as over one real trial of ~2 strides)
-    stride = 2 * subj.profile.step_time
-    pp = [np.ptp(y[(t >= t0) & (t < t0 + 2 * stride)]) for t0 in np.arange(1.0, duration - 2 * stride, 2 * stride)]
-    return {"step_length": float(np.mean(np.diff(a[:, 1]))), "step_width": float(np.mean(np.abs(np.diff(a[:, 2])))),
-            "cadence": 60.0 / float(np.mean(np.diff(a[:, 0]))), "double_support": float(ds),
-            "pelvis_sway_pp": float(np.mean(pp)), "speed": float(np.mean(traj.com_vel[:, 0])), "steps": len(a) - 1,
-            "cv_step_length": float(np.std(np.diff(a[:, 1])) / np.mean(np.diff(a[:, 1])))}
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -223,13 +138,6 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--shared", type=Path, default=ROOT.parent / "shared" / "data" / "real")
     args = ap.parse_args()
-    real = c3d_gait(args.shared / "kineticstoolkit_walk.c3d.zip")
-    sim = sim_gait()
-    print("gait                      real c3d trial   simulated healthy")
-    for k, unit, f in (("speed", "m/s", 1), ("step_length", "m", 1), ("step_width", "m", 1), ("cadence", "steps/min", 1),
-                       ("double_support", "% of cycle", 100), ("pelvis_sway_pp", "m", 1)):
-        print(f"  {k:16s} {unit:>10s} {real[k] * f:10.3f}   {sim[k] * f:10.3f}")
-    print(f"  (real trial: {real['steps']} steps; simulated: {sim['steps']} steps, CV step length {sim['cv_step_length']:.3f})")
     rs, ss = real_scans(args.shared), sim_scans()
     print("scans                     real leg_tracker   simulated")
     for k, unit, f in (("leg_width_median", "cm", 100), ("leg_width_p10", "cm", 100), ("leg_width_p90", "cm", 100),

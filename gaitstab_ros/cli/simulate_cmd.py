@@ -2,7 +2,9 @@
 
 Without ``--subjects`` / ``--profile`` it writes the default benchmark dataset (five subjects of different
 pathological profiles, 62 s each, about 11,000 LRF frames, see docs/simulator.md); ``--sample`` writes the
-small sample bag instead.
+small sample bag instead; ``--from-mocap FILE`` writes one bag from a real recording (a .trc or .c3d marker
+trial, optionally zipped, or an OpenSim .mot/.sto of joint angles) replayed at the rollator
+(``gaitstab_ros.sim.mocap_walk``).
 """
 
 from __future__ import annotations
@@ -28,6 +30,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"gait profile, repeatable; subjects cycle through them ({', '.join(PROFILES)})")
     parser.add_argument("--sample", action="store_true",
                         help="write only the sample bag (one minute, one stumbling subject) to OUT/sample")
+    parser.add_argument("--from-mocap", type=Path, default=None, metavar="FILE",
+                        help="one bag from real motion capture: a .trc or .c3d (or zipped .c3d) marker trial, or an "
+                             "OpenSim .mot/.sto of joint angles; its length is the recording's")
+    parser.add_argument("--height", type=float, default=None, metavar="H",
+                        help="body height [m] for --from-mocap (needed for .mot/.sto; overrides a marker file's)")
     parser.add_argument("--no-camera", action="store_true", help="leave out the RGB-D topics (LRF and ground truth only)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -45,12 +52,22 @@ def run(args: argparse.Namespace) -> int:
         raise CliError("--duration must be more than 1 second")
     if args.subjects is not None and args.subjects < 1:
         raise CliError("--subjects must be at least 1")
+    if args.from_mocap is None and args.height is not None:
+        raise CliError("--height goes with --from-mocap")
+    if args.from_mocap is not None:
+        clash = [o for o, v in (("--subjects", args.subjects), ("--profile", args.profile),
+                                ("--duration", args.duration), ("--sample", args.sample)) if v]
+        if clash:
+            raise CliError(f"--from-mocap takes no {', '.join(clash)} (one recorded subject, the recording's length)")
     if args.out.exists() and not args.out.is_dir():
         raise CliError(f"{args.out} exists and is not a folder")
     try:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise CliError(f"cannot create {args.out}: {exc}") from None
+
+    if args.from_mocap is not None:
+        return _run_mocap(args, setup)
 
     if args.sample:
         if args.subjects or args.profile or args.duration:
@@ -83,4 +100,34 @@ def run(args: argparse.Namespace) -> int:
               f"fall-risk episodes {s['fall_risk_episodes']:3d}")
     print(f"total: {tot['lrf_frames']} scans, safe share {tot['safe_share']:.1%}; manifest: {args.out / 'manifest.json'}")
     json.dumps(manifest)  # fail loudly here rather than leave a manifest that does not load
+    return 0
+
+
+def _run_mocap(args: argparse.Namespace, setup) -> int:
+    from tqdm import tqdm
+
+    from gaitstab_ros.cli import CliError
+    from gaitstab_ros.sim.mocap import MocapError
+    from gaitstab_ros.sim.mocap_walk import simulate_mocap
+
+    bar = tqdm(total=100, unit="%", file=sys.stderr, disable=args.quiet, desc="simulate",
+               bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f}% [{elapsed}<{remaining}]")
+
+    def progress(f: float) -> None:
+        bar.n = round(100 * f, 1)
+        bar.refresh()
+
+    try:
+        manifest, s = simulate_mocap(args.from_mocap, args.out, args.height, args.seed, setup, progress)
+    except MocapError as exc:
+        raise CliError(" ".join(str(exc).split())) from None
+    except ImportError as exc:  # ezc3d for .c3d files
+        raise CliError(f"cannot read {args.from_mocap.name}: {exc}") from None
+    finally:
+        bar.close()
+    m = manifest["mocap"]
+    print(f"{s.bag}: {s.lrf_frames} scans, {s.camera_frames} camera frames over {m['duration']:.2f} s of "
+          f"{m['walk']}; {m['mean_speed']:.2f} m/s, safe share {s.safe_share:.1%}; "
+          f"manifest: {args.out / 'manifest.json'}")
+    json.dumps(manifest)
     return 0

@@ -92,6 +92,10 @@ PARAMS: list[ParamSpec] = [
               minimum=0.1, maximum=500.0, unit="1/s"),
     ParamSpec("swing_damping", 500.0, "swing leg: rate at which its velocity relaxes to its mean swing velocity",
               minimum=0.1, maximum=500.0, unit="1/s"),
+    ParamSpec("preswing_speed_share", 0.45, "pre-swing (the trailing leg of a double support: foot down, knee "
+              "flexing): its mean forward speed over the ground as a share of the mean swing speed; its velocity "
+              "spread lies between the stance and swing spreads in the same share; 0: it moves like a stance leg",
+              minimum=0.0, maximum=1.0),
     ParamSpec("swing_speed_init", 0.8, "first guess of a swing leg's mean speed relative to the stance leg, "
               "before it is learnt from the walk", minimum=0.0, maximum=5.0, unit="m/s"),
     ParamSpec("swing_speed_min", 0.3, "smallest swing speed relative to the stance leg the model assumes",
@@ -183,6 +187,7 @@ class LegTrackerConfig:
     swing_velocity_spread: float
     stance_damping: float
     swing_damping: float
+    preswing_speed_share: float
     swing_speed_init: float
     swing_speed_min: float
     lateral_velocity_std: float

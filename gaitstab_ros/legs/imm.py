@@ -1,7 +1,8 @@
 """Interacting-multiple-model bookkeeping over the four gait phases: Markov chain, mixing, mode update.
 
-Modes are :class:`gaitstab_ros.types.GaitPhase` values (index = phase number). Each mode fixes which leg is in
-stance and which swings (:data:`SWING`); the particle filters use that to pick a leg's motion model.
+Modes are :class:`gaitstab_ros.types.GaitPhase` values (index = phase number). Each mode fixes each leg's
+motion role (:data:`ROLE`: stance, swing, or pre-swing, the trailing leg of a double support) and with it which
+leg swings (:data:`SWING`); the particle filters use the role to pick a leg's motion model.
 """
 
 from __future__ import annotations
@@ -12,10 +13,23 @@ from gaitstab_ros.types import GaitPhase
 
 N_MODES = 4
 
-# SWING[mode, leg]: True where that leg swings in that phase (leg 0 = left, 1 = right).
-SWING = np.zeros((N_MODES, 2), dtype=bool)
-SWING[GaitPhase.LEFT_STANCE_RIGHT_SWING, 1] = True
-SWING[GaitPhase.RIGHT_STANCE_LEFT_SWING, 0] = True
+# Motion roles of a leg (see gaitstab_ros.legs.motion): the foot is down and the shank moves with the ground
+# (STANCE), the leg swings forward (SWING_ROLE), or the foot is still down but the knee already flexes and the
+# shank moves forward at laser height (PRESWING: the trailing leg of a double support; on real gait it moves at
+# about 1.3 m/s over the ground at 0.35 m height, roughly half the mean swing speed).
+STANCE, SWING_ROLE, PRESWING = 0, 1, 2
+N_ROLES = 3
+
+# ROLE[mode, leg]: the role of that leg in that phase (leg 0 = left, 1 = right). A double support is named after
+# the leading foot (the one whose heel struck), so the other leg trails: LDS -> right pre-swing.
+ROLE = np.full((N_MODES, 2), STANCE, dtype=int)
+ROLE[GaitPhase.LEFT_STANCE_RIGHT_SWING, 1] = SWING_ROLE
+ROLE[GaitPhase.RIGHT_STANCE_LEFT_SWING, 0] = SWING_ROLE
+ROLE[GaitPhase.LEFT_DOUBLE_SUPPORT, 1] = PRESWING
+ROLE[GaitPhase.RIGHT_DOUBLE_SUPPORT, 0] = PRESWING
+
+# SWING[mode, leg]: True where that leg swings in that phase (pre-swing is not swing: the foot is down).
+SWING = ROLE == SWING_ROLE
 
 _FLOOR = 1e-9  # mode probabilities never reach exactly zero, so every mode can come back
 

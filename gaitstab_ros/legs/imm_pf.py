@@ -12,7 +12,7 @@ One cycle, as filterpy filters: :meth:`predict` then :meth:`update`.
 
 - ``predict(dt)``: IMM interaction (mixing probabilities from the Markov matrix for this ``dt``; each mode's
   particle set is drawn from the mixture of all modes' posteriors), then each set moves with its mode's motion
-  model for that leg (stance or swing, :data:`gaitstab_ros.legs.imm.SWING`).
+  model for that leg (stance, swing or pre-swing, :data:`gaitstab_ros.legs.imm.ROLE`).
 - ``update(z, z_std)``: per mode, each leg's predictive likelihood of each detection (a Gaussian of the mode's
   particle cloud); a chi-square validation gate per mode and leg; joint PDA over the two legs per mode
   (association probabilities incl. "no detection", and the mode's likelihood); particle weights by the PDA
@@ -26,12 +26,12 @@ import math
 import numpy as np
 
 from gaitstab_ros.legs.config import LegTrackerConfig
-from gaitstab_ros.legs.imm import N_MODES, SWING, GaitChain, transition_for_dt, update_mode_probabilities
+from gaitstab_ros.legs.imm import N_MODES, ROLE, GaitChain, transition_for_dt, update_mode_probabilities
 from gaitstab_ros.legs.motion import PhaseMotionModel
 from gaitstab_ros.legs.pda import chi2_gate, joint_association, lateral_order
 from gaitstab_ros.legs.resample import systematic_resample_rows
 
-_SWING_LJ = SWING.T.copy()  # (leg, mode)
+_ROLE_LJ = ROLE.T.copy()  # (leg, mode)
 
 
 class ImmPdaParticleFilter:
@@ -100,7 +100,7 @@ class ImmPdaParticleFilter:
         idx = systematic_resample_rows(p.reshape(2 * N_MODES, N_MODES * n), n, self.rng).reshape(2, N_MODES, n)
         flat = self.x.reshape(2, N_MODES * n, 4)
         mixed = np.take_along_axis(flat, idx.reshape(2, N_MODES * n)[..., None], axis=1).reshape(2, N_MODES, n, 4)
-        self.x = self.motion.predict(mixed, _SWING_LJ, dt, self.ground_velocity, self.swing_speed, self.rng)
+        self.x = self.motion.predict(mixed, _ROLE_LJ, dt, self.ground_velocity, self.swing_speed, self.rng)
         self.w = np.full((2, N_MODES, n), 1.0 / n)
         self._moments = None
 

@@ -97,12 +97,12 @@ KINEMATIC_GAITS: dict[str, KinematicGait] = {
     "healthy": KinematicGait(step_width=0.12, double_support=0.27),
     "shuffling": KinematicGait(cycle_blend_with="crouch2", cycle_blend=0.35, knee_flexion_gain=0.6,
                                trunk_lean=0.15, fall_share=0.1),
-    "high_variability": KinematicGait(step_width=0.13, fall_share=0.1),
-    "lateral_sway": KinematicGait(step_width=0.16, lurch_size=1.2, fall_share=0.1),
+    "high_variability": KinematicGait(step_width=0.13, fall_share=0.15),
+    "lateral_sway": KinematicGait(step_width=0.16, lurch_size=1.2, fall_share=0.2),
     "forward_lean": KinematicGait(cycle_blend_with="crouch2", cycle_blend=0.4, trunk_lean=0.10,
-                                  knee_flexion_gain=0.8, trip_pitch=1.2, fall_share=0.15),
+                                  knee_flexion_gain=0.8, trip_pitch=1.2, fall_share=0.25),
     "freezing": KinematicGait(cycle_blend_with="crouch2", cycle_blend=0.3, knee_flexion_gain=0.8, trunk_lean=0.08),
-    "stumbling": KinematicGait(cycle_blend_with="crouch3", cycle_blend=0.4, trip_pitch=1.3, fall_share=0.15),
+    "stumbling": KinematicGait(cycle_blend_with="crouch3", cycle_blend=0.4, trip_pitch=1.3, fall_share=0.3),
     "letting_go": KinematicGait(),
 }
 
