@@ -108,8 +108,14 @@ def _run_mocap(args: argparse.Namespace, setup) -> int:
 
     from gaitstab_ros.cli import CliError
     from gaitstab_ros.sim.mocap import MocapError
-    from gaitstab_ros.sim.mocap_walk import simulate_mocap
+    from gaitstab_ros.sim.mocap_walk import load_walk, simulate_mocap
 
+    try:
+        loaded = load_walk(args.from_mocap, args.height, laser_x=setup.rollator.laser.x)
+    except MocapError as exc:
+        raise CliError(" ".join(str(exc).split())) from None
+    except ImportError as exc:  # ezc3d for .c3d files
+        raise CliError(f"cannot read {args.from_mocap.name}: {exc}") from None
     bar = tqdm(total=100, unit="%", file=sys.stderr, disable=args.quiet, desc="simulate",
                bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f}% [{elapsed}<{remaining}]")
 
@@ -118,11 +124,7 @@ def _run_mocap(args: argparse.Namespace, setup) -> int:
         bar.refresh()
 
     try:
-        manifest, s = simulate_mocap(args.from_mocap, args.out, args.height, args.seed, setup, progress)
-    except MocapError as exc:
-        raise CliError(" ".join(str(exc).split())) from None
-    except ImportError as exc:  # ezc3d for .c3d files
-        raise CliError(f"cannot read {args.from_mocap.name}: {exc}") from None
+        manifest, s = simulate_mocap(args.from_mocap, args.out, args.height, args.seed, setup, progress, loaded)
     finally:
         bar.close()
     m = manifest["mocap"]

@@ -370,17 +370,18 @@ def load_walk(path, height: float | None = None, laser_x: float = -0.25, distanc
     return walk, info
 
 
-def simulate_mocap(path, out, height: float | None = None, seed: int = 0, setup=None, progress=None):
+def simulate_mocap(path, out, height: float | None = None, seed: int = 0, setup=None, progress=None, loaded=None):
     """Write the bag of a recording's walk to ``out/<id>_healthy/`` and ``out/manifest.json``; returns the
     manifest (the normal ``simulate`` manifest plus a ``mocap`` entry describing the source) and the session's
-    summary (its ground-truth arrays in ``summary._gt``)."""
+    summary (its ground-truth arrays in ``summary._gt``). ``loaded``: ``load_walk``'s answer when the caller
+    already has it (made with the same setup's laser position)."""
     import json
 
     from gaitstab_ros.sim.dataset import MANIFEST, bag_name, make_manifest
     from gaitstab_ros.sim.session import SensorSetup, simulate_session
 
     setup = SensorSetup() if setup is None else setup
-    walk, info = load_walk(path, height, laser_x=setup.rollator.laser.x)
+    walk, info = load_walk(path, height, laser_x=setup.rollator.laser.x) if loaded is None else loaded
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     subj = walk.subject
