@@ -3,10 +3,10 @@
 # behind the rollator at negative x. SI units. `gaitstab evaluate com` runs the same file offline.
 /com_estimator:
   ros__parameters:
-    # -- frames and camera pose (simulator: docs/simulator.md, camera on the post between the handles)
+    # -- frames and camera pose (simulator: docs/simulator.md, Kinect v1 class camera at the front of the frame)
     base_frame: base_link
-    camera_position: [-0.15, 0.0, 0.9]
-    camera_rpy: [0.0, -0.25, 3.141592653589793]
+    camera_position: [0.15, 0.0, 1.05]
+    camera_rpy: [0.0, -0.06, 3.141592653589793]
     # -- pairing keypoint frames with depth images by stamp
     sync_tolerance: 0.015
     sync_max_age: 0.5

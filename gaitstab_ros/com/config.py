@@ -28,9 +28,9 @@ DETECTOR_NODE_NAME = "pose_detector"
 PARAMS: list[ParamSpec] = [
     # -- frames and camera pose
     ParamSpec("base_frame", "base_link", "frame_id of com_state (the robot frame the estimate is in)"),
-    ParamSpec("camera_position", [-0.15, 0.0, 0.90], "camera optical centre in base_link (x, y, z)", length=3,
+    ParamSpec("camera_position", [0.15, 0.0, 1.05], "camera optical centre in base_link (x, y, z)", length=3,
               minimum=-5.0, maximum=5.0, unit="m"),
-    ParamSpec("camera_rpy", [0.0, -0.25, math.pi], "camera body frame (x along the optical axis) roll, pitch, "
+    ParamSpec("camera_rpy", [0.0, -0.06, math.pi], "camera body frame (x along the optical axis) roll, pitch, "
               "yaw in base_link; yaw pi looks back at the user, positive pitch looks down", length=3,
               minimum=-2 * math.pi, maximum=2 * math.pi, unit="rad"),
     # -- pairing keypoints with depth

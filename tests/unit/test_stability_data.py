@@ -57,9 +57,11 @@ def test_augmentation_touches_only_safe_frames_and_relabels(session):
     ok = np.all(np.isfinite(s.features[:, :2]), axis=1)
     assert np.allclose(a.features[ok, :2] - s.features[ok, :2], (a.gt_com - s.gt_com)[ok])
     assert a.labels.mean() > s.labels.mean()  # noise pushes Safe frames out of the BoS
-    # the noise is smooth: consecutive offsets differ far less than the offsets themselves
+    # the noise is smooth: consecutive offsets (of Safe frames, which get it) differ far less than the offsets
+    # (AR(1) with tau 0.5 s at 35.7 Hz: median |step| / SD about 0.22 in expectation; white noise about 0.95)
     e = a.gt_com - s.gt_com
-    assert np.median(np.abs(np.diff(e[:, 0]))) < 0.2 * np.std(e[:, 0])
+    both = ~fr[1:] & ~fr[:-1]
+    assert np.median(np.abs(np.diff(e[:, 0])[both])) < 0.4 * np.std(e[~fr, 0])
 
 
 def test_tibia_offsets_and_svm():
