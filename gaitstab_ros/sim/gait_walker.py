@@ -116,7 +116,7 @@ POINTS = ("hip", "knee", "ankle", "heel", "ball", "toe")
 # who fall take shorter, later recovery steps with more trunk flexion. (Values as ranges; the papers' tables
 # could not be re-checked here.)
 RECOVERY_TIME = (0.25, 0.38)       # [s] swing of the recovery step after the stall
-RECOVERY_MAX_STEP = 0.85           # [leg lengths] longest recovery step
+RECOVERY_MAX_STEP = 1.0            # [leg lengths] longest recovery step (a bound the tests check)
 FOOT_SPEED_LIMIT = 4.5             # [m/s] peak foot speed a swing may reach (real peaks 3-5 m/s)
 FALL_COLLAPSE, FALL_STAND = 0.8, 1.5   # [s]
 FREEZE_TIP = (4.0, 12.0)           # [deg] forward tip of both legs at the end of a freeze
@@ -319,10 +319,11 @@ def _calibrated_amplitude(p: GaitProfile, body: Body, kg: KinematicGait) -> floa
     want = p.speed
 
     def speed(a: float) -> float:
-        w = _Walk(Subject("calibration", quiet, body), 8.0, np.random.default_rng(0), 2.0, 0.5, -0.25, amp=a, kg=kg)
+        w = _Walk(Subject("calibration", quiet, body), 8.0, np.random.default_rng(0), 2.0, 0.5, -0.25, amp=a, kg=kg,
+                  heading=0.0)
         tr = w.run()
-        x = tr.com[:, 0]
-        return float((x[-100] - x[100]) / (tr.t[-100] - tr.t[100]))
+        d = tr.com[-100] - tr.com[100]
+        return float(np.hypot(d[0], d[1]) / (tr.t[-100] - tr.t[100]))
 
     a0 = p.step_length / cyc.step_length
     s0 = speed(a0)
@@ -331,6 +332,27 @@ def _calibrated_amplitude(p: GaitProfile, body: Body, kg: KinematicGait) -> floa
     if abs(s1 - s0) < 1e-6:
         return a1
     return float(max(0.05, a1 + (want - s1) * (a1 - a0) / (s1 - s0)))
+
+
+@lru_cache(maxsize=256)
+def _calibrated_heading(p: GaitProfile, body: Body, kg: KinematicGait) -> float:
+    """The direction [rad] in which the cycle walks when its feet point along x.
+
+    A real cycle's left and right legs differ (the crouch cycles most: hip rotation with a flexed knee moves
+    the stance foot sideways under the pelvis), so a walk driven by it progresses at an angle to x (up to
+    13 cm/s sideways at 0.6 m/s for the crouch blends). The walker turns the whole walk by minus this angle, so
+    that it progresses along the corridor with its stance feet still, instead of steering it back by sliding
+    them. Measured on a quiet walk of this body (no variability, no events).
+    """
+    quiet = replace(p, cv_step_length=0.0, cv_step_time=0.0, sd_step_width=0.0, stumble_rate=0.0, freeze_rate=0.0,
+                    release_rate=0.0, lurch_rate=0.0)
+    w = _Walk(Subject("calibration", quiet, body), 10.0, np.random.default_rng(0), 2.0, 0.5, -0.25, kg=kg,
+              heading=0.0)
+    tr = w.run()
+    sl = slice(100, -100)
+    vx = np.polyfit(tr.t[sl], tr.com[sl, 0], 1)[0]
+    vy = np.polyfit(tr.t[sl], tr.com[sl, 1], 1)[0]
+    return float(math.atan2(vy, vx))
 
 
 def _smooth(x: np.ndarray, width_s: float) -> np.ndarray:
@@ -365,7 +387,8 @@ def simulate_walk(subject: Subject, duration: float, rng: np.random.Generator, w
 
 class _Walk:
     def __init__(self, subject: Subject, duration: float, rng: np.random.Generator, warmup: float, tail: float,
-                 laser_x: float, amp: float | None = None, kg: KinematicGait = KinematicGait()):
+                 laser_x: float, amp: float | None = None, kg: KinematicGait = KinematicGait(),
+                 heading: float | None = None):
         p = subject.profile
         self.kg = kg
         self.s, self.b = subject, subject.body
@@ -379,6 +402,7 @@ class _Walk:
         self.events = _schedule_events(self.p, kg, 1.0, max(1.0, duration - 3.0), rng)
         self.laser_x = laser_x
         self.amp = amp
+        self.heading = heading  # None: calibrated (_calibrated_heading); 0 in the calibration walks themselves
 
     # -- the stride clock and per-stride parameters -------------------------------------------------------
     def _clock(self):
@@ -480,13 +504,19 @@ class _Walk:
             self._trip_swing(tr, world, t)
         for f in falls:
             self._fall_pose(f, world, tl, t)
-        self._lane_keep(world)
+        heading = self.heading if self.heading is not None else _calibrated_heading(self.p, self.b, self.kg)
+        if heading != 0.0:
+            _turn(world, -heading)
+        if self.heading is None:
+            self._lane_keep(world, contact)
         pelvis = world["pelvis"]
         # trunk: pelvis tilt + lumbar angles of the cycle, the profile's stoop and the events
         rp = cyc.pelvis(phi_r, amp)
         ext = cyc._scaled("lumbar_extension", phi_r, amp) - tl["pitch"]
         bend = cyc.angle("lumbar_bending", phi_r) * amp - tl["roll"]
         axes = kin.trunk_axes(rp, ext, bend, cyc.angle("lumbar_rotation", phi_r) * amp)
+        if heading != 0.0:
+            axes = _turn_rows(axes, -heading)
         fwd, lat, up = axes[..., 0], axes[..., 1], axes[..., 2]
         hat = b.shoulder_height - b.leg_length
         world["neck"] = pelvis + (b.neck_height - b.leg_length) * up
@@ -555,8 +585,9 @@ class _Walk:
         reach = 0.997 * (b.thigh_length + b.shank_length)
         for k, side in enumerate(("left", "right")):
             names = [f"{nm}_{side}" for nm in ("ankle", "heel", "ball", "toe")]
-            low, vel = _contact_point(np.stack([world[f"{nm}_{side}"] for nm in ("heel", "ball", "toe")], axis=1))
             c = contact[:, k]
+            _hold_stance_heading(world, names, c)
+            low, vel = _contact_point(np.stack([world[f"{nm}_{side}"] for nm in ("heel", "ball", "toe")], axis=1))
             corr = np.zeros((n, 3))
             on = np.flatnonzero(c & ~np.r_[False, c[:-1]])
             off = np.flatnonzero(~c & np.r_[False, c[:-1]])
@@ -598,15 +629,31 @@ class _Walk:
                 world[f"knee_{side}"][moved] = _knee_ik(hip[moved], world[f"ankle_{side}"][moved], b, knee_dir,
                                                        keep_z=True)
 
-    def _lane_keep(self, world: dict) -> None:
+    def _lane_keep(self, world: dict, contact: np.ndarray) -> None:
         """Remove the slow lateral drift of the walk (the user steers along the corridor's middle).
 
-        A slowly varying lateral shift of the whole body (a 6 s moving average of the pelvis, twice), applied to
-        every point: the feet move with it by well under a millimetre per step (below the stance-slide bound).
+        The drift (a 6 s moving average of the pelvis, twice; events such as freezes walk sideways) is taken out
+        of the body at once, but out of each foot only while it swings: a stance foot keeps the shift it had when
+        it landed, and the swing moves it smoothly to the shift at its next landing. So no stance foot slides;
+        the hip moves sideways over its stance foot by the drift of one stance (a few cm at most), the knee
+        follows by inverse kinematics.
         """
+        b = self.b
         drift = _smooth(_smooth(world["pelvis"][:, 1], 6.0), 6.0)
-        for v in world.values():
-            v[:, 1] -= drift
+        feet = {side: [f"{nm}_{side}" for nm in ("ankle", "heel", "ball", "toe")] for side in ("left", "right")}
+        knees = {f"knee_{side}" for side in ("left", "right")}
+        foot_names = {nm for v in feet.values() for nm in v}
+        for k, v in world.items():
+            if k not in foot_names and k not in knees:
+                v[:, 1] -= drift
+        for k, side in enumerate(("left", "right")):
+            c = contact[:, k]
+            shift = _held_in_stance(drift, c)
+            knee_dir = world[f"knee_{side}"] - (world[f"hip_{side}"] + drift[:, None] * [0, 1, 0]
+                                                 + world[f"ankle_{side}"]) / 2
+            for nm in feet[side]:
+                world[nm][:, 1] -= shift
+            world[f"knee_{side}"] = _knee_ik(world[f"hip_{side}"], world[f"ankle_{side}"], b, knee_dir, keep_z=True)
 
     # -- events ---------------------------------------------------------------------------------------
     def _lurch(self, e: _Event, t, tl) -> float | None:
@@ -616,18 +663,21 @@ class _Walk:
         if i0 >= len(t) - 1:
             return None
         c = self._contacts(tl)
-        side = LEFT if (c[i0, LEFT] and not c[i0, RIGHT]) else RIGHT
+        while i0 < len(t) - 1 and c[i0].sum() != 1:  # the push comes in single support
+            i0 += 1
+        side = LEFT if c[i0, LEFT] else RIGHT
         sgn = e.sign
-        push = _bump(t, e.t0, 0.15, e.duration - 0.15, 0.6)
+        t0 = t[i0]
+        push = _bump(t, t0, 0.15, e.duration - 0.15, 0.6)
         size = math.radians(self.rng.uniform(*LURCH_ADDUCTION) * self.kg.lurch_size)
         s, o = SIDES[side], SIDES[1 - side]
         # adduction of the right (stance) leg moves the pelvis to +y; the left leg's mirror image to -y
         tl[f"xadd_{s}"] += (sgn if side == RIGHT else -sgn) * size * push
         tl["roll"] += sgn * 1.5 * size * push
-        step = _bump(t, e.t0 + 0.1, 0.3, e.duration + 0.4, 0.8)
+        step = _bump(t, t0 + 0.1, 0.3, e.duration + 0.4, 0.8)
         tl[f"xadd_{o}"] += (-sgn if side == RIGHT else sgn) * 0.6 * size * step
-        tl["ev"][(t >= e.t0) & (t < e.t0 + e.duration + 0.6)] |= EVENT_LURCH
-        return e.t0 + e.duration if e.fall else None
+        tl["ev"][(t >= t0) & (t < t0 + e.duration + 0.6)] |= EVENT_LURCH
+        return t0 + e.duration if e.fall else None
 
     def _trip_plan(self, e: _Event, t, tl):
         """A trip: find the swing it catches; re-time the walk around the stall and the recovery step.
@@ -653,7 +703,11 @@ class _Walk:
             return None
         i_c = i + max(int(0.25 * (j - i)), 1)
         stall = e.duration
-        rec = self.rng.uniform(*RECOVERY_TIME)
+        # the recovery swing is a minimum-jerk path (peak speed 1.875 x its mean): long enough that the foot,
+        # which has up to a stride to travel plus what the body went on during the stall, stays below
+        # FOOT_SPEED_LIMIT
+        travel = 2.0 * self.p.step_length + self.p.speed * e.duration
+        rec = max(self.rng.uniform(*RECOVERY_TIME), 1.875 * travel / FOOT_SPEED_LIMIT)
         i_free = i_c + int(round(stall / DT))
         i_land = i_free + int(round(rec / DT))
         if i_land >= n - 60 or i_land <= j:
@@ -679,7 +733,7 @@ class _Walk:
         self._remap(tl, src, i_c)
         lead = roll_on[-1] - tl[f"phi_{ss}"][i_land]
         tl[f"phi_{ss}"][i_c:i_land + 1] = roll_on
-        fade = np.clip(1.0 - (t[i_land + 1:] - t[i_land]) / (2 * self.p.step_time), 0.0, 1.0)
+        fade = np.clip(1.0 - (t[i_land + 1:] - t[i_land]) / (4 * self.p.step_time), 0.0, 1.0)
         tl[f"phi_{ss}"][i_land + 1:] += lead * fade * fade * (3 - 2 * fade)
         tl[f"force_swing_{sw}"][i_c:i_land] = True
         tl["ev"][max(i_c - 5, 0):min(i_land + 40, n)] |= EVENT_STUMBLE
@@ -703,6 +757,12 @@ class _Walk:
         land = {nm: world[f"{nm}_{side}"][i_land].copy() for nm in foot}
         hip = world[f"hip_{side}"]
         reach = b.thigh_length + b.shank_length
+        # a recovery swing that would exceed FOOT_SPEED_LIMIT (minimum jerk: peak 1.875 x mean) starts earlier,
+        # shortening the stall
+        dist = max(float(np.hypot(*(land[nm][:2] - caught[nm][:2]))) for nm in foot)
+        need = int(math.ceil(1.875 * dist / FOOT_SPEED_LIMIT / DT))
+        if i_land - i_free < need:
+            i_free = max(i_c + 3, i_land - need)
         m = i_land - i_free
         s = np.linspace(0.0, 1.0, m + 1)
         sm = s ** 3 * (10 - 15 * s + 6 * s * s)
@@ -788,6 +848,22 @@ class _Walk:
         return np.column_stack([x, y]), v, hands
 
 
+def _turn(world: dict, angle: float) -> None:
+    """Turn every point series (N, 3) of ``world`` by ``angle`` [rad] about the odom z axis, in place."""
+    c, s = math.cos(angle), math.sin(angle)
+    for v in world.values():
+        x = v[:, 0].copy()
+        v[:, 0] = c * x - s * v[:, 1]
+        v[:, 1] = s * x + c * v[:, 1]
+
+
+def _turn_rows(axes: np.ndarray, angle: float) -> np.ndarray:
+    """Frames (N, 3, 3) whose columns are axes in odom, turned by ``angle`` [rad] about z."""
+    c, s = math.cos(angle), math.sin(angle)
+    rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return np.einsum("ij,njk->nik", rz, axes)
+
+
 def _knee_ik(hip: np.ndarray, ankle: np.ndarray, body: Body, foot_dir: np.ndarray, keep_z: bool = False) -> np.ndarray:
     """Knee (M, 3) between hip and ankle, bending towards ``foot_dir`` (its horizontal part unless ``keep_z``)."""
     f = np.array(foot_dir, dtype=float)
@@ -807,6 +883,55 @@ def _toe_joint(ball: np.ndarray, toe: np.ndarray, heel: np.ndarray, foot_length:
         fwd /= np.maximum(np.linalg.norm(fwd, axis=1, keepdims=True), 1e-9)
         toe[dip, :2] = ball[dip, :2] + (kin.FOOT_TOE - kin.FOOT_BALL) * foot_length * fwd
         toe[dip, 2] = ball[dip, 2]
+
+
+def _hold_stance_heading(world: dict, names: list[str], c: np.ndarray) -> None:
+    """A stance foot keeps the heading it landed with: the yaw the chain gives it during the stance (hip
+    rotation and adduction under a loaded forefoot would pivot the heel over the floor) is turned back about
+    its contact point, and handed back over the following swing. ``names``: ankle, heel, ball, toe series."""
+    ankle, heel, ball, toe = (world[nm] for nm in names)
+    n = len(c)
+    h = np.unwrap(np.arctan2(toe[:, 1] - heel[:, 1], toe[:, 0] - heel[:, 0]))
+    turn = np.zeros(n)
+    on = np.flatnonzero(c & ~np.r_[False, c[:-1]])
+    off = np.flatnonzero(~c & np.r_[False, c[:-1]])
+    for a in on:
+        e = off[off > a]
+        e = int(e[0]) if len(e) else n
+        turn[a:e] = -(h[a:e] - h[a])
+        nxt = on[on > e]
+        stop = int(nxt[0]) if len(nxt) else n
+        if e < n and stop > e:
+            s = (np.arange(e, stop) - e + 1) / (stop - e + 1)
+            turn[e:stop] = turn[e - 1] * (1 - s * s * (3 - 2 * s))
+    if not np.any(np.abs(turn) > 1e-9):
+        return
+    pivot, _ = _contact_point(np.stack([heel, ball, toe], axis=1))
+    cs, sn = np.cos(turn), np.sin(turn)
+    for arr in (ankle, heel, ball, toe):
+        dx, dy = arr[:, 0] - pivot[:, 0], arr[:, 1] - pivot[:, 1]
+        arr[:, 0] = pivot[:, 0] + cs * dx - sn * dy
+        arr[:, 1] = pivot[:, 1] + sn * dx + cs * dy
+
+
+def _held_in_stance(x: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``x`` (N,) as a foot with contacts ``c`` (N,) carries it: held at its landing value through each stance,
+    moving smoothly (smoothstep) over each swing to the value at the next landing."""
+    n = len(x)
+    out = x.copy()
+    on = np.flatnonzero(c & ~np.r_[False, c[:-1]])
+    off = np.flatnonzero(~c & np.r_[False, c[:-1]])
+    for a in on:
+        e = off[off > a]
+        e = int(e[0]) if len(e) else n
+        out[a:e] = x[a]
+    for a in off:
+        nxt = on[on > a]
+        e = int(nxt[0]) if len(nxt) else n
+        target = x[e] if e < n else x[n - 1]
+        s = (np.arange(a, e) - a + 1) / (e - a + 1)
+        out[a:e] = out[a - 1] + (target - out[a - 1]) * s * s * (3 - 2 * s)
+    return out
 
 
 def _swing_progress(c: np.ndarray) -> np.ndarray:

@@ -104,10 +104,11 @@ def _stance_slides(tr, tol=0.005):
     return np.array(out)
 
 
-# Profiles on the unimpaired cycle; the crouch blends still slide (docs/simulator.md, "Walker from real gait")
 @pytest.mark.parametrize("seed", [0, 1, 2])
-@pytest.mark.parametrize("name", ["healthy", "letting_go"])
+@pytest.mark.parametrize("name", list(PROFILES))
 def test_stance_feet_do_not_slide_and_feet_move_at_human_speed(name, seed):
+    """Every profile, events included: no stance foot point slides more than 2 cm, no foot point moves faster
+    than 5 m/s (real peaks 3.1-4.9 m/s)."""
     tr = simulate_walk(make_subject("p", name, 1.5 + 0.1 * seed, 70), 45.0, np.random.default_rng(seed))
     assert _stance_slides(tr).max() <= 0.02
     for side in ("left", "right"):
