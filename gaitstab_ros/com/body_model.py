@@ -23,7 +23,13 @@ Parameters (``config/com_estimator.yaml``; values fitted on simulated training s
 * ``com_depth_offset_hips`` [m]: hips, front surface to CoM along -x;
 * ``shoulder_half_width`` / ``hip_half_width`` [m]: lateral distance of a shoulder / hip keypoint from the
   body's midline (adults: 0.10-0.12 x height and about 0.06 x height);
-* ``com_lateral_offset`` [m]: a constant shift of the CoM to the user's left (0 for a symmetric body).
+* ``com_lateral_offset`` [m]: a constant shift of the CoM to the user's left (0 for a symmetric body);
+* ``com_trunk_fraction`` in [0, 1]: where a frame has votes from both the hips and the upper trunk (neck,
+  shoulders), the CoM is this fraction of the way from the hips' votes (their median) to the upper trunk's.
+  A trunk that leans forward carries the shoulders forward far more than the CoM (the CoM sits low in the
+  trunk, a little above the hips), so the plain median of the votes (an upper vote whenever those are the
+  majority) follows the lean; the fraction follows it by its own share. With votes of one group only, their
+  median. 0.5 is close to the plain median of a full set; a fitted value lies below.
 """
 
 from __future__ import annotations
@@ -37,11 +43,12 @@ import numpy as np
 class EllipsoidBodyModel:
     """Keypoint-to-CoM offsets; see the module docstring. Lengths in metres."""
 
-    depth_offset_upper: float = 0.125
-    depth_offset_hips: float = 0.04
+    depth_offset_upper: float = 0.079
+    depth_offset_hips: float = 0.044
     shoulder_half_width: float = 0.155
     hip_half_width: float = 0.095
     lateral_offset: float = 0.0
+    trunk_fraction: float = 0.407
 
     def offset(self, name: str) -> np.ndarray | None:
         """The planar vector (2,) [m] from keypoint ``name`` to the CoM in base_link, or None for a keypoint
@@ -65,3 +72,19 @@ class EllipsoidBodyModel:
     def votes(self, points: np.ndarray, names: tuple[str, ...]) -> np.ndarray:
         """CoM votes (N, 2) [m]: each keypoint's planar base_link position (N, 3) moved by its offset."""
         return np.asarray(points, dtype=float)[:, :2] + self.offsets(names)
+
+    def combine(self, votes: np.ndarray, names: tuple[str, ...]) -> np.ndarray:
+        """The CoM (2,) [m] from consistent votes (N, 2) of keypoints ``names``: hips + ``trunk_fraction`` x
+        (upper trunk - hips) of the two groups' medians where both groups voted, else the votes' median."""
+        hips = np.array([n.endswith("_hip") for n in names])
+        if hips.any() and not hips.all():
+            h, u = _median(votes[hips]), _median(votes[~hips])
+            return h + self.trunk_fraction * (u - h)
+        return _median(votes)
+
+
+def _median(a: np.ndarray) -> np.ndarray:
+    """Per-column median of a small (n, k) array (np.median's overhead dominates at n <= 5)."""
+    s = np.sort(a, axis=0)
+    n = s.shape[0]
+    return 0.5 * (s[(n - 1) // 2] + s[n // 2])

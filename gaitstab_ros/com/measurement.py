@@ -5,8 +5,9 @@ Steps (paper Sec. III-B): lift the torso keypoints to 3D with the depth image an
 (:mod:`~gaitstab_ros.com.transforms`), move each to a CoM vote with the ellipsoid body model
 (:mod:`~gaitstab_ros.com.body_model`), drop votes outside the region where a user can be, and take the
 median. Votes farther than ``max_vote_spread`` from
-that median (a keypoint whose depth window saw the background, a left/right swap) are dropped and the
-median is taken again; a frame left with fewer than ``min_torso_points`` votes is rejected.
+that median (a keypoint whose depth window saw the background, a left/right swap) are dropped; the rest
+give the CoM by the body model's ``combine`` (hips and upper trunk weighted by ``trunk_fraction``); a frame
+left with fewer than ``min_torso_points`` votes is rejected.
 """
 
 from __future__ import annotations
@@ -127,15 +128,16 @@ class ComMeasurer:
         if np.count_nonzero(inside) < need:
             return Rejection.FEW_POINTS
         votes, pts = votes[inside], pts[inside]
-        com = _median(votes)
-        d = votes - com
+        names = tuple(compress(names, inside.tolist()))
+        d = votes - _median(votes)
         keep = np.hypot(d[:, 0], d[:, 1]) <= self.cfg.max_vote_spread
         n_keep = np.count_nonzero(keep)
         if n_keep < need:
             return Rejection.FEW_POINTS
         if n_keep < len(keep):
             votes, pts = votes[keep], pts[keep]
-            com = _median(votes)
+            names = tuple(compress(names, keep.tolist()))
+        com = self._body.combine(votes, names)
         return ComMeasurement(frame.stamp_ns, com, _median(pts), int(len(votes)), _std(votes))
 
     def _in_roi(self, votes: np.ndarray) -> np.ndarray:

@@ -242,8 +242,14 @@ class Subject:
     detection: DetectionNoise = field(default_factory=DetectionNoise)
 
     def as_dict(self) -> dict:
+        """The manifest's subject entry. ``segments``: the body's segment lengths [m] (Winter's proportions of
+        ``body.height``), so that a reviewer can check the ground truth (hip-ankle distance <= thigh + shank)."""
+        b = self.body
+        segments = {k: round(float(getattr(b, k)), 6) for k in ("leg_length", "thigh_length", "shank_length",
+                                                                "ankle_height", "foot_length", "foot_width",
+                                                                "hip_width", "shoulder_height")}
         return {"subject_id": self.subject_id, "profile": self.profile.name, "body": asdict(self.body),
-                "gait": self.profile.as_dict(), "detection": self.detection.as_dict()}
+                "segments": segments, "gait": self.profile.as_dict(), "detection": self.detection.as_dict()}
 
 
 def get_profile(name: str) -> GaitProfile:

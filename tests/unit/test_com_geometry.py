@@ -277,3 +277,15 @@ def test_colour_and_camera_info_and_keypoints_from_msg():
           SimpleNamespace(name="left_hip", u=float("nan"), v=1.0, confidence=0.9)]
     f = keypoints_from_msg(SimpleNamespace(header=_header(), image_width=640, image_height=480, keypoints=kp))
     assert f.names == ("neck", "left_hip") and f.confidence[1] == 0.0 and f.uv[0, 1] == 20.0
+
+
+def test_trunk_fraction_weights_hips_and_upper_trunk():
+    """With hip and upper-trunk votes the CoM is the fraction of the way from the hips' median to the upper
+    trunk's; with one group, its median (a forward lean moves the shoulders' votes, not the hips')."""
+    body = EllipsoidBodyModel(trunk_fraction=0.25)
+    names = ("neck", "left_shoulder", "right_shoulder", "left_hip", "right_hip")
+    votes = np.array([[-0.40, 0.0], [-0.42, 0.01], [-0.38, -0.01], [-0.60, 0.02], [-0.62, 0.0]])
+    h, u = np.array([-0.61, 0.01]), np.array([-0.40, 0.0])
+    np.testing.assert_allclose(body.combine(votes, names), h + 0.25 * (u - h), atol=1e-12)
+    np.testing.assert_allclose(body.combine(votes[:3], names[:3]), [-0.40, 0.0], atol=1e-12)
+    np.testing.assert_allclose(body.combine(votes[3:], names[3:]), [-0.61, 0.01], atol=1e-12)
