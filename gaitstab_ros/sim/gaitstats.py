@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.signal import butter, filtfilt, find_peaks
 
+from gaitstab_ros.sim.kinematics import COM_HAT_FROM_HIP as COM_HAT
 from gaitstab_ros.sim.kinematics import COM_SHANK, COM_THIGH, MASS_FOOT, MASS_HAT, MASS_SHANK, MASS_THIGH
 from gaitstab_ros.sim.mocap import LandmarkTrial
 from gaitstab_ros.sim.profiles import Body
@@ -28,15 +29,13 @@ SIDES = ("left", "right")
 CUTOFF = 6.0  # [Hz] low-pass before differentiating
 SHANK_HEIGHT = 0.35  # [m] height of the shank point the laser sees
 # Winter 2009: body proportions (Fig. 4.1, as ``profiles.Body`` of unit height) and segment masses and CoM
-# shares (Table 4.1, as the walker's ``kinematics``). The HAT's CoM here is placed 0.626 of the way up from the
-# hips (the greater trochanter as its proximal end); the walker's chain places it 0.374 of the way up. The two
-# readings give whole-body CoMs of 0.53-0.56 H on the real trials and 0.53 H in the chain; which one is
-# right is open (docs/simulator.md). Foot: lateral malleolus -> head of metatarsal II, CoM half-way.
+# shares (Table 4.1, the same constants as the walker's ``kinematics``: the HAT's CoM 0.626 of the way up from
+# the hips). Foot: lateral malleolus -> head of metatarsal II, CoM half-way.
 _UNIT = Body(1.0)
 FOOT_WIDTH_RATIO = _UNIT.foot_width  # foot breadth / body height
 SHOULDER_RATIO, TROCHANTER_RATIO = _UNIT.shoulder_height, _UNIT.leg_length
 THIGH_RATIO, SHANK_RATIO = _UNIT.thigh_length, _UNIT.shank_length
-COM_HAT, COM_FOOT = 0.626, 0.5
+COM_FOOT = 0.5
 
 # phase that starts with each contact event, and the event that must follow for the phase to be known
 _PHASE_AFTER = {("left", "strike"): GaitPhase.LEFT_DOUBLE_SUPPORT, ("right", "off"): GaitPhase.LEFT_STANCE_RIGHT_SWING,

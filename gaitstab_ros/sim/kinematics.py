@@ -23,10 +23,13 @@ from gaitstab_ros.sim.profiles import Body
 FOOT_HEEL, FOOT_BALL, FOOT_TOE = -0.25, 0.50, 0.75
 
 # Winter (2009), Table 4.1: segment mass fractions and the CoM's distance from the proximal joint as a
-# share of the segment length. HAT = head, arms and trunk, from the glenohumeral joint (proximal) to the
-# greater trochanter: its CoM lies 0.626 of the way down, i.e. 0.374 of the way up from the hips.
+# share of the segment length. HAT = head, arms and trunk, segment "greater trochanter / glenohumeral joint":
+# its CoM lies 0.626 of the way from the greater trochanter (the proximal end, listed first as for the thigh)
+# up to the shoulders. (Read the other way round, 0.374 up, the HAT's CoM would sit below the trunk's own
+# mid-point, 0.50 / 0.50 in the same table, although the head lies above it; and the whole-body CoM would come
+# out at 0.535 H instead of 0.58 H.)
 MASS_HAT, MASS_THIGH, MASS_SHANK, MASS_FOOT = 0.678, 0.100, 0.0465, 0.0145
-COM_HAT_FROM_HIP, COM_THIGH, COM_SHANK = 0.374, 0.433, 0.433
+COM_HAT_FROM_HIP, COM_THIGH, COM_SHANK = 0.626, 0.433, 0.433
 
 _OS_TO_WALK = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # walk <- OpenSim
 
