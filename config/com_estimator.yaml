@@ -25,12 +25,12 @@
     max_vote_spread: 0.12
     # -- ellipsoid body model, fitted on simulated training sessions (seeds 11 and 12, not the benchmark's;
     #    scripts/fit_com_body_model.py; docs/com.md)
-    com_depth_offset_upper: 0.079
-    com_depth_offset_hips: 0.044
+    com_depth_offset_upper: 0.071
+    com_depth_offset_hips: 0.04
     shoulder_half_width: 0.155
     hip_half_width: 0.095
     com_lateral_offset: 0.0
-    com_trunk_fraction: 0.407
+    com_trunk_fraction: 0.391
     # -- UKF: constant turn rate and velocity (ctrv) with the paper's sigma_v, sigma_omega; chosen over the
     #    paper's Eq. 1 on the training seeds 11-12 (15 Dec): equal mean RMSE, but only ctrv beats the raw
     #    detections on every training session (10/10 against 8/10; docs/results.md). obs_sigma,

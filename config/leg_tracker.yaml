@@ -3,7 +3,8 @@
 # (`gaitstab doctor` validates this file against them; regenerate with gaitstab_ros.legs.config.params_yaml).
 # Frames: base_link x forward, y left, z up; the user walks behind the rollator at negative x. Units SI.
 # The defaults match the simulated rollator (laser at x = -0.25 m facing backwards) and were tuned on simulated
-# seeds 101-102 of the default cohort (never on the held-out evaluation seeds; see docs/results.md).
+# seeds 101-103 of the default cohort (never on the held-out evaluation seeds; see docs/results.md); the motion
+# roles and phase prior were re-fitted to the simulator's walker from real gait (gaitstab_ros/sim/gait_walker.py).
 /leg_tracker:
   ros__parameters:
     # seed of the tracker's random number generator (runs are reproducible) (0..inf)
@@ -56,12 +57,16 @@
     init_velocity_std: 0.3
     # stance leg: spread of its velocity about the ground velocity [m/s] (0..5)
     stance_velocity_std: 0.25
-    # swing leg: spread of its velocity as a fraction of its mean swing speed (a minimum-jerk swing has 0.65) (0..5)
-    swing_velocity_spread: 1.5
+    # swing leg: spread of its velocity as a fraction of its mean swing speed (a minimum-jerk swing has 0.65; the shank at laser height on real gait about 0.2-0.3) (0..5)
+    swing_velocity_spread: 0.25
     # stance leg: rate at which its velocity relaxes to the ground velocity [1/s] (0.1..500)
     stance_damping: 500.0
     # swing leg: rate at which its velocity relaxes to its mean swing velocity [1/s] (0.1..500)
     swing_damping: 500.0
+    # pre-swing (the trailing leg of a double support: foot down, knee flexing): its mean forward speed over the ground as a share of the mean swing speed; its velocity spread lies between the stance and swing spreads in the same share; 0: it moves like a stance leg (0..1)
+    preswing_speed_share: 0.45
+    # loading (the leading leg of a double support: heel just down, the shank still rolling forward over it): its mean forward speed over the ground as a share of the mean swing speed, spread and damping as a stance leg's; 0: it moves like a stance leg (0..1)
+    loading_speed_share: 0.35
     # first guess of a swing leg's mean speed relative to the stance leg, before it is learnt from the walk [m/s] (0..5)
     swing_speed_init: 0.8
     # smallest swing speed relative to the stance leg the model assumes [m/s] (0..5)
@@ -85,11 +90,11 @@
     # the left leg never takes a detection more than this to the right of the right leg's (legs pass front to back, not sideways); large values switch the rule off [m] (0..10)
     lateral_order_margin: 0.05
     # row-major 4x4 Markov matrix over the gait phases (LDS, LS/RSw, RDS, RS/LSw) for one step of transition_dt; rows sum to 1 (0..1)
-    transition_matrix: [0.6, 0.38, 0.0, 0.02, 0.0, 0.85, 0.14, 0.01, 0.02, 0.0, 0.6, 0.38, 0.14, 0.01, 0.0, 0.85]
+    transition_matrix: [0.8, 0.19, 0.0, 0.01, 0.0, 0.9, 0.093, 0.007, 0.01, 0.0, 0.8, 0.19, 0.093, 0.007, 0.0, 0.9]
     # scan period for which transition_matrix is written; other periods rescale the probability of staying in a phase [s] (0.001..1)
     transition_dt: 0.04
-    # model the end of each swing as a state of its own: the swinging leg has stopped (it moves like a stance leg) but the foot is not down yet, so a double support is named only once the stop has lasted (see terminal_swing_stay)
-    terminal_swing: true
+    # model the end of each swing as a state of its own: the swinging leg has stopped (it moves like a stance leg) but the foot is not down yet, so a double support is named only once the stop has lasted (see terminal_swing_stay); off: on real gait the shank at laser height still moves forward at heel strike (it helped on the old minimum-jerk walker only)
+    terminal_swing: false
     # probability of staying in terminal swing for one step of transition_dt (0: it lasts exactly one scan) (0..0.95)
     terminal_swing_stay: 0.4
     # a double support is named after the leading foot: the left leg this far ahead of the right makes LDS 73% likely against RDS (logistic); 0 leaves it to the phase order [m] (0..10)

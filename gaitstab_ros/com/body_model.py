@@ -43,12 +43,12 @@ import numpy as np
 class EllipsoidBodyModel:
     """Keypoint-to-CoM offsets; see the module docstring. Lengths in metres."""
 
-    depth_offset_upper: float = 0.079
-    depth_offset_hips: float = 0.044
+    depth_offset_upper: float = 0.071
+    depth_offset_hips: float = 0.04
     shoulder_half_width: float = 0.155
     hip_half_width: float = 0.095
     lateral_offset: float = 0.0
-    trunk_fraction: float = 0.407
+    trunk_fraction: float = 0.391
 
     def offset(self, name: str) -> np.ndarray | None:
         """The planar vector (2,) [m] from keypoint ``name`` to the CoM in base_link, or None for a keypoint

@@ -61,9 +61,9 @@ PARAMS: list[ParamSpec] = [
               "background)", length=2, minimum=-10.0, maximum=10.0, unit="m"),
     ParamSpec("com_roi_y", [-0.7, 0.7], "base_link y range where a CoM can be", length=2, minimum=-10.0,
               maximum=10.0, unit="m"),
-    ParamSpec("com_depth_offset_upper", 0.079, "body model: neck/shoulder keypoint (front surface) to CoM, "
+    ParamSpec("com_depth_offset_upper", 0.071, "body model: neck/shoulder keypoint (front surface) to CoM, "
               "backwards (-x)", minimum=-0.5, maximum=0.5, unit="m"),
-    ParamSpec("com_depth_offset_hips", 0.044, "body model: hip keypoint (front surface) to CoM, backwards (-x)",
+    ParamSpec("com_depth_offset_hips", 0.04, "body model: hip keypoint (front surface) to CoM, backwards (-x)",
               minimum=-0.5, maximum=0.5, unit="m"),
     ParamSpec("shoulder_half_width", 0.155, "body model: shoulder keypoint to the body's midline", minimum=0.0,
               maximum=0.5, unit="m"),
@@ -71,7 +71,7 @@ PARAMS: list[ParamSpec] = [
               maximum=0.5, unit="m"),
     ParamSpec("com_lateral_offset", 0.0, "body model: constant CoM shift to the user's left", minimum=-0.5,
               maximum=0.5, unit="m"),
-    ParamSpec("com_trunk_fraction", 0.407, "body model: with both hip and neck/shoulder votes, the CoM is this "
+    ParamSpec("com_trunk_fraction", 0.391, "body model: with both hip and neck/shoulder votes, the CoM is this "
               "fraction of the way from the hips' votes to the upper trunk's (a forward lean moves the shoulders "
               "far more than the CoM)", minimum=0.0, maximum=1.0),
     # -- UKF

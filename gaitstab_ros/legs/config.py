@@ -20,16 +20,18 @@ from gaitstab_ros.params import ParameterError, ParamSpec, load_params_file, val
 NODE_NAME = "leg_tracker"
 
 # Row-major 4x4 Markov matrix over GaitPhase (0 LDS, 1 LS/RSw, 2 RDS, 3 RS/LSw) for one step of
-# ``transition_dt``; the cycle is 0 -> 1 -> 2 -> 3 -> 0. Prior dwell times at 25 Hz: DS ~0.1 s, single support
-# ~0.25 s (the terminal swing of ``terminal_swing`` adds ~0.07 s). The true double supports last ~0.2 s, but
-# both legs slow down at their ends, so the likelihoods stretch a DS over the neighbouring frames; the shorter
-# prior balances that (tuned on simulated seeds 101-102: phase accuracy 83.9 % with a 0.2 s prior, 85.4 % with
-# this one; with terminal swing, a swing stay of 0.85 instead of 0.90 gave 89.0 % against 88.7 %).
+# ``transition_dt``; the cycle is 0 -> 1 -> 2 -> 3 -> 0. Prior dwell times (1 / (1 - stay) steps of 40 ms): double
+# support 0.2 s, single support 0.4 s, as in the simulator's walker from real gait (double support 7 scans of
+# 28 ms, single support 14.5, about a third of the cycle in double support); of the leaving mass 95 % goes on
+# to the next phase from a double support (5 % back), 93 % from a single support (7 % skip the double support).
+# Re-fit for the walker from real gait (tuned on simulated seeds 101-103 only, docs/results.md): with the old
+# prior (double support 0.1 s, single support 0.27 s) the pre-swing model gave 84.9 % phase accuracy, with
+# this one 85.4 %.
 _DEFAULT_TRANSITIONS = [
-    0.60, 0.38, 0.00, 0.02,
-    0.00, 0.85, 0.14, 0.01,
-    0.02, 0.00, 0.60, 0.38,
-    0.14, 0.01, 0.00, 0.85,
+    0.80, 0.19, 0.00, 0.01,
+    0.00, 0.90, 0.093, 0.007,
+    0.01, 0.00, 0.80, 0.19,
+    0.093, 0.007, 0.00, 0.90,
 ]
 
 PARAMS: list[ParamSpec] = [
@@ -86,8 +88,9 @@ PARAMS: list[ParamSpec] = [
               minimum=0.0, maximum=5.0, unit="m/s"),
     ParamSpec("stance_velocity_std", 0.25, "stance leg: spread of its velocity about the ground velocity",
               minimum=0.0, maximum=5.0, unit="m/s"),
-    ParamSpec("swing_velocity_spread", 1.5, "swing leg: spread of its velocity as a fraction of its mean swing "
-              "speed (a minimum-jerk swing has 0.65)", minimum=0.0, maximum=5.0),
+    ParamSpec("swing_velocity_spread", 0.25, "swing leg: spread of its velocity as a fraction of its mean swing "
+              "speed (a minimum-jerk swing has 0.65; the shank at laser height on real gait about 0.2-0.3)",
+              minimum=0.0, maximum=5.0),
     ParamSpec("stance_damping", 500.0, "stance leg: rate at which its velocity relaxes to the ground velocity",
               minimum=0.1, maximum=500.0, unit="1/s"),
     ParamSpec("swing_damping", 500.0, "swing leg: rate at which its velocity relaxes to its mean swing velocity",
@@ -95,6 +98,10 @@ PARAMS: list[ParamSpec] = [
     ParamSpec("preswing_speed_share", 0.45, "pre-swing (the trailing leg of a double support: foot down, knee "
               "flexing): its mean forward speed over the ground as a share of the mean swing speed; its velocity "
               "spread lies between the stance and swing spreads in the same share; 0: it moves like a stance leg",
+              minimum=0.0, maximum=1.0),
+    ParamSpec("loading_speed_share", 0.35, "loading (the leading leg of a double support: heel just down, the "
+              "shank still rolling forward over it): its mean forward speed over the ground as a share of the mean "
+              "swing speed, spread and damping as a stance leg's; 0: it moves like a stance leg",
               minimum=0.0, maximum=1.0),
     ParamSpec("swing_speed_init", 0.8, "first guess of a swing leg's mean speed relative to the stance leg, "
               "before it is learnt from the walk", minimum=0.0, maximum=5.0, unit="m/s"),
@@ -125,9 +132,10 @@ PARAMS: list[ParamSpec] = [
               minimum=0.0, maximum=1.0, length=16),
     ParamSpec("transition_dt", 0.04, "scan period for which transition_matrix is written; other periods rescale "
               "the probability of staying in a phase", minimum=1e-3, maximum=1.0, unit="s"),
-    ParamSpec("terminal_swing", True, "model the end of each swing as a state of its own: the swinging leg has "
+    ParamSpec("terminal_swing", False, "model the end of each swing as a state of its own: the swinging leg has "
               "stopped (it moves like a stance leg) but the foot is not down yet, so a double support is named "
-              "only once the stop has lasted (see terminal_swing_stay)"),
+              "only once the stop has lasted (see terminal_swing_stay); off: on real gait the shank at laser height "
+              "still moves forward at heel strike (it helped on the old minimum-jerk walker only)"),
     ParamSpec("terminal_swing_stay", 0.4, "probability of staying in terminal swing for one step of transition_dt "
               "(0: it lasts exactly one scan)", minimum=0.0, maximum=0.95),
     ParamSpec("leading_foot_scale", 0.05, "a double support is named after the leading foot: the left leg this far "
@@ -188,6 +196,7 @@ class LegTrackerConfig:
     stance_damping: float
     swing_damping: float
     preswing_speed_share: float
+    loading_speed_share: float
     swing_speed_init: float
     swing_speed_min: float
     lateral_velocity_std: float

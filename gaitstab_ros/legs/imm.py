@@ -14,19 +14,22 @@ from gaitstab_ros.types import GaitPhase
 N_MODES = 4
 
 # Motion roles of a leg (see gaitstab_ros.legs.motion): the foot is down and the shank moves with the ground
-# (STANCE), the leg swings forward (SWING_ROLE), or the foot is still down but the knee already flexes and the
+# (STANCE), the leg swings forward (SWING_ROLE), the foot is still down but the knee already flexes and the
 # shank moves forward at laser height (PRESWING: the trailing leg of a double support; on real gait it moves at
-# about 1.3 m/s over the ground at 0.35 m height, roughly half the mean swing speed).
-STANCE, SWING_ROLE, PRESWING = 0, 1, 2
-N_ROLES = 3
+# about 1.3 m/s over the ground at 0.35 m height, roughly half the mean swing speed), or the foot has just
+# struck and the shank still rolls forward over the heel (LOADING: the leading leg of a double support).
+STANCE, SWING_ROLE, PRESWING, LOADING = 0, 1, 2, 3
+N_ROLES = 4
 
 # ROLE[mode, leg]: the role of that leg in that phase (leg 0 = left, 1 = right). A double support is named after
-# the leading foot (the one whose heel struck), so the other leg trails: LDS -> right pre-swing.
+# the leading foot (the one whose heel struck), so the other leg trails: LDS -> left loading, right pre-swing.
 ROLE = np.full((N_MODES, 2), STANCE, dtype=int)
 ROLE[GaitPhase.LEFT_STANCE_RIGHT_SWING, 1] = SWING_ROLE
 ROLE[GaitPhase.RIGHT_STANCE_LEFT_SWING, 0] = SWING_ROLE
 ROLE[GaitPhase.LEFT_DOUBLE_SUPPORT, 1] = PRESWING
 ROLE[GaitPhase.RIGHT_DOUBLE_SUPPORT, 0] = PRESWING
+ROLE[GaitPhase.LEFT_DOUBLE_SUPPORT, 0] = LOADING
+ROLE[GaitPhase.RIGHT_DOUBLE_SUPPORT, 1] = LOADING
 
 # SWING[mode, leg]: True where that leg swings in that phase (pre-swing is not swing: the foot is down).
 SWING = ROLE == SWING_ROLE

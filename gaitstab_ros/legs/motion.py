@@ -30,13 +30,14 @@ import math
 import numpy as np
 
 from gaitstab_ros.legs.config import LegTrackerConfig
-from gaitstab_ros.legs.imm import N_ROLES, PRESWING, ROLE, STANCE, SWING, SWING_ROLE
+from gaitstab_ros.legs.imm import LOADING, N_ROLES, PRESWING, ROLE, STANCE, SWING, SWING_ROLE
 
 
-def role_speed_shares(preswing_speed_share: float) -> np.ndarray:
+def role_speed_shares(preswing_speed_share: float, loading_speed_share: float = 0.0) -> np.ndarray:
     """Each role's mean forward speed over the ground as a share of the swing speed (N_ROLES,)."""
     shares = np.zeros(N_ROLES)
-    shares[STANCE], shares[SWING_ROLE], shares[PRESWING] = 0.0, 1.0, preswing_speed_share
+    shares[STANCE], shares[SWING_ROLE] = 0.0, 1.0
+    shares[PRESWING], shares[LOADING] = preswing_speed_share, loading_speed_share
     return shares
 
 
@@ -45,9 +46,9 @@ class PhaseMotionModel:
 
     def __init__(self, config: LegTrackerConfig):
         self.config = config
-        self.shares = role_speed_shares(config.preswing_speed_share)
+        self.shares = role_speed_shares(config.preswing_speed_share, config.loading_speed_share)
         self.damping = np.zeros(N_ROLES)
-        self.damping[STANCE] = config.stance_damping
+        self.damping[STANCE] = self.damping[LOADING] = config.stance_damping
         self.damping[SWING_ROLE] = self.damping[PRESWING] = config.swing_damping
 
     def role_velocity(self, role: np.ndarray, ground_velocity_x: float, swing_speed: float
@@ -104,14 +105,14 @@ class GaitSpeedEstimator:
     """
 
     def __init__(self, tau: float, swing_speed_init: float, swing_speed_min: float,
-                 preswing_speed_share: float = 0.0):
+                 preswing_speed_share: float = 0.0, loading_speed_share: float = 0.0):
         self.tau = tau
         self.swing_speed_init = swing_speed_init
         self.swing_speed_min = swing_speed_min
         down = (~SWING).astype(float)  # (mode, leg): the foot is on the ground (stance or pre-swing)
         self._stance_share = down / down.sum(axis=1, keepdims=True)
         # (mode, leg): expected lead over the ground, in units of s, of a foot-down leg
-        self._lead_share = role_speed_shares(preswing_speed_share)[ROLE] * down
+        self._lead_share = role_speed_shares(preswing_speed_share, loading_speed_share)[ROLE] * down
         self._swing = SWING.astype(float)
         self.reset()
 

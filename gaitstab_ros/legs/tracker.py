@@ -67,7 +67,7 @@ class LegTracker:
         self.detector = LegDetector(config)
         self.filter = ImmPdaParticleFilter(config, rng)
         self.speeds = GaitSpeedEstimator(config.speed_tau, config.swing_speed_init, config.swing_speed_min,
-                                         config.preswing_speed_share)
+                                         config.preswing_speed_share, config.loading_speed_share)
         self.resets: Counter[str] = Counter()  # why tracks restarted, for evaluation and diagnostics
         self.reacquired = 0  # legs restarted on a detection beside the other leg
         self.swaps_repaired = 0  # both legs restarted because one track had taken the other leg

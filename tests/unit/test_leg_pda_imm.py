@@ -181,7 +181,8 @@ def test_chain_with_terminal_swing_keeps_distributions(mu, dt, stay):
     mu = (mu + 1e-6) / (mu + 1e-6).sum()
     c, c_models, mix = chain.model_mixing(mu, P)
     np.testing.assert_allclose(c.sum(), 1.0)
-    np.testing.assert_allclose(c_models, chain.models(c), atol=1e-12)
+    # states and models are each floored at 1e-9 (imm._FLOOR): an all-but-empty state adds up to one floor
+    np.testing.assert_allclose(c_models, chain.models(c), atol=1e-8)
     np.testing.assert_allclose(mix.sum(axis=0), 1.0, atol=1e-9)
     np.testing.assert_allclose(chain.phases(mu).sum(), 1.0)
 
