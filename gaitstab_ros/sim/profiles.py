@@ -97,16 +97,12 @@ class GaitProfile:
 
     Mean gait: ``speed`` [m/s] and ``cadence`` [steps/min] give the step length; ``step_width`` [m];
     ``double_support`` is the share of the gait cycle with both feet down (two double-support periods).
-    Variability: coefficients of variation of step length and step time, SD of step width [m].
-    Control: the walker places each foot relative to Hof's extrapolated CoM; ``placement_gain`` < 1 is
-    under-stepping (the foot lands short of where balance needs it); ``ankle_control`` in [0, 1] is how much
-    of the stance foot the CoP may use to correct the rest (ankle strategy). ``lean`` [m] is the forward offset of
-    the CoM ahead of its usual place over the feet, carried by the arms on the handles.
-    ``sway_force`` / ``ap_force`` [m/s^2] are the SDs of slow random accelerations of the CoM (trunk sway).
-    ``arm_support`` is the share of body weight leaning on the handles: it does not topple the body, so
-    the inverted pendulum is slower with the hands on (sqrt(1 - share) of its free rate).
-    Events [per minute]: stumbles (a swing foot catches), freezes (feet stop, upper body goes on),
-    releases of the handles (with a backward drift), lateral lurches. Their sizes are below.
+    Variability: coefficients of variation of step length and step time, SD of step width [m], drawn per
+    stride of the real gait cycle (``gait_walker``). ``toe_out`` [rad]: the feet's outward heading.
+    ``distance`` [m]: the user's usual horizontal distance from the CoM to the LRF.
+    Events [per minute]: stumbles (a swing foot catches), freezes (quick small steps in place, the trunk bending
+    towards the handles), releases of the handles, lateral losses of balance (lurches); their durations [s].
+    The walker's own sizes of the events (trunk pitch, adduction, falls) are in ``gait_walker.KinematicGait``.
     """
 
     name: str
@@ -118,24 +114,14 @@ class GaitProfile:
     cv_step_length: float = 0.03
     cv_step_time: float = 0.025
     sd_step_width: float = 0.015
-    foot_clearance: float = 0.10      # peak ankle lift in swing [m]
     toe_out: float = 0.12             # foot heading outwards [rad]
-    placement_gain: float = 1.0
-    ankle_control: float = 1.0        # share of the foot the CoP may use to correct balance (ankle strategy)
-    lean: float = 0.0
-    sway_force: float = 0.06
-    ap_force: float = 0.06
-    arm_support: float = 0.20        # share of body weight carried by the arms on the handles
     distance: float = 0.55            # usual horizontal distance CoM -> LRF [m]
     stumble_rate: float = 0.0
-    stumble_push: float = 2.5         # forward acceleration of the CoM during a trip [m/s^2]
     freeze_rate: float = 0.0
     freeze_duration: tuple[float, float] = (1.5, 3.5)
     release_rate: float = 0.0
     release_duration: tuple[float, float] = (2.0, 4.0)
-    release_push: float = 2.5         # backward acceleration when pushing off the handles [m/s^2]
     lurch_rate: float = 0.0
-    lurch_push: float = 2.0           # lateral acceleration of a lurch [m/s^2]
 
     @property
     def step_time(self) -> float:
@@ -159,40 +145,39 @@ PROFILES: dict[str, GaitProfile] = {
         _p(name="healthy",
            description="healthy older adult walking comfortably with the rollator",
            speed=0.85, cadence=104.0, step_width=0.10, double_support=0.28,
-           cv_step_length=0.025, cv_step_time=0.02, sd_step_width=0.012, sway_force=0.04, ap_force=0.04),
+           cv_step_length=0.025, cv_step_time=0.02, sd_step_width=0.012),
         _p(name="shuffling",
-           description="short shuffling steps, long double support, low clearance; festinating bursts and toe-drag trips",
-           speed=0.40, cadence=100.0, step_width=0.13, double_support=0.36, foot_clearance=0.04,
-           cv_step_length=0.06, cv_step_time=0.04, lean=0.07, stumble_rate=2.0, ankle_control=0.6,
-           stumble_push=2.0),
+           description="short shuffling steps, long double support, low clearance (crouch blend), toe-drag trips",
+           speed=0.40, cadence=100.0, step_width=0.13, double_support=0.36,
+           cv_step_length=0.06, cv_step_time=0.04, stumble_rate=2.0),
         _p(name="high_variability",
            description="irregular steps: large step-to-step variability of length, timing and width",
            speed=0.60, cadence=96.0, step_width=0.12, double_support=0.32,
-           cv_step_length=0.06, cv_step_time=0.05, sd_step_width=0.02, ankle_control=0.5,
+           cv_step_length=0.06, cv_step_time=0.05, sd_step_width=0.02,
            stumble_rate=2.0, lurch_rate=2.0),
         _p(name="lateral_sway",
            description="large side-to-side sway with lateral lurches, weak lateral control",
            speed=0.55, cadence=94.0, step_width=0.15, double_support=0.32,
-           sd_step_width=0.015, sway_force=0.07, lurch_rate=5.0, lurch_push=2.0, ankle_control=0.6),
+           sd_step_width=0.015, lurch_rate=5.0),
         _p(name="forward_lean",
            description="stooped posture leaning on the handles, CoM ahead of the feet",
-           speed=0.55, cadence=100.0, step_width=0.12, double_support=0.33, lean=0.11,
-           distance=0.45, ap_force=0.10, cv_step_length=0.06,
-           # a stooped walker's low, shuffling feet catch (the forward falls of kyphotic gait); the lean
-           # alone, carried by the handles, does not take the CoM out of the base of support
-           foot_clearance=0.06, stumble_rate=4.0, stumble_push=3.0),
+           speed=0.55, cadence=100.0, step_width=0.12, double_support=0.33,
+           distance=0.45, cv_step_length=0.06,
+           # a stooped walker's low feet catch (the forward falls of kyphotic gait); the stoop alone does not
+           # take the CoM out of the base of support
+           stumble_rate=4.0),
         _p(name="freezing",
-           description="hesitation and freezing of gait: the feet stop while the upper body and rollator go on",
-           speed=0.50, cadence=104.0, step_width=0.12, double_support=0.34, foot_clearance=0.06,
-           cv_step_length=0.06, freeze_rate=6.0, freeze_duration=(2.0, 4.0), ankle_control=0.6),
+           description="hesitation and freezing of gait: quick small steps in place, the body tipping towards the handles",
+           speed=0.50, cadence=104.0, step_width=0.12, double_support=0.34,
+           cv_step_length=0.06, freeze_rate=6.0, freeze_duration=(2.0, 4.0)),
         _p(name="stumbling",
            description="stumbles and near-falls: swing feet catch, with recovery steps",
-           speed=0.65, cadence=100.0, step_width=0.11, double_support=0.31, foot_clearance=0.06,
-           cv_step_length=0.05, stumble_rate=6.0, stumble_push=3.5, ankle_control=0.7),
+           speed=0.65, cadence=100.0, step_width=0.11, double_support=0.31,
+           cv_step_length=0.05, stumble_rate=6.0),
         _p(name="letting_go",
-           description="lets go of the handles now and then and drifts back from the rollator",
+           description="lets go of the handles now and then and walks on hesitantly while the rollator coasts",
            speed=0.60, cadence=98.0, step_width=0.12, double_support=0.31, cv_step_length=0.05,
-           release_rate=3.0, ankle_control=0.8),
+           release_rate=3.0),
     ]
 }
 
