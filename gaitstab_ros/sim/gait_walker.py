@@ -334,25 +334,21 @@ def _calibrated_amplitude(p: GaitProfile, body: Body, kg: KinematicGait) -> floa
     return float(max(0.05, a1 + (want - s1) * (a1 - a0) / (s1 - s0)))
 
 
-@lru_cache(maxsize=256)
-def _calibrated_heading(p: GaitProfile, body: Body, kg: KinematicGait) -> float:
-    """The direction [rad] in which the cycle walks when its feet point along x.
+def _progression_heading(pelvis: np.ndarray, t: np.ndarray) -> float:
+    """The direction [rad] in which a walk whose feet point along x progresses (least-squares slopes of the
+    pelvis's x and y over time).
 
     A real cycle's left and right legs differ (the crouch cycles most: hip rotation with a flexed knee moves
     the stance foot sideways under the pelvis), so a walk driven by it progresses at an angle to x (up to
     13 cm/s sideways at 0.6 m/s for the crouch blends). The walker turns the whole walk by minus this angle, so
     that it progresses along the corridor with its stance feet still, instead of steering it back by sliding
-    them. Measured on a quiet walk of this body (no variability, no events).
+    them.
     """
-    quiet = replace(p, cv_step_length=0.0, cv_step_time=0.0, sd_step_width=0.0, stumble_rate=0.0, freeze_rate=0.0,
-                    release_rate=0.0, lurch_rate=0.0)
-    w = _Walk(Subject("calibration", quiet, body), 10.0, np.random.default_rng(0), 2.0, 0.5, -0.25, kg=kg,
-              heading=0.0)
-    tr = w.run()
-    sl = slice(100, -100)
-    vx = np.polyfit(tr.t[sl], tr.com[sl, 0], 1)[0]
-    vy = np.polyfit(tr.t[sl], tr.com[sl, 1], 1)[0]
-    return float(math.atan2(vy, vx))
+    tc = t - t.mean()
+    d = float(np.dot(tc, tc))
+    vx = float(np.dot(tc, pelvis[:, 0])) / d
+    vy = float(np.dot(tc, pelvis[:, 1])) / d
+    return math.atan2(vy, vx) if vx > 1e-6 else 0.0
 
 
 def _smooth(x: np.ndarray, width_s: float) -> np.ndarray:
@@ -402,7 +398,7 @@ class _Walk:
         self.events = _schedule_events(self.p, kg, 1.0, max(1.0, duration - 3.0), rng)
         self.laser_x = laser_x
         self.amp = amp
-        self.heading = heading  # None: calibrated (_calibrated_heading); 0 in the calibration walks themselves
+        self.heading = heading  # None: the walk's own progression (_progression_heading); 0 in calibration walks
 
     # -- the stride clock and per-stride parameters -------------------------------------------------------
     def _clock(self):
@@ -504,7 +500,7 @@ class _Walk:
             self._trip_swing(tr, world, t)
         for f in falls:
             self._fall_pose(f, world, tl, t)
-        heading = self.heading if self.heading is not None else _calibrated_heading(self.p, self.b, self.kg)
+        heading = self.heading if self.heading is not None else _progression_heading(world["pelvis"], t)
         if heading != 0.0:
             _turn(world, -heading)
         if self.heading is None:
