@@ -124,6 +124,7 @@ class SessionSummary:
     fall_risk_episodes: int
     events: dict
     bag: str | None = None
+    event_intervals: list = field(default_factory=list)  # [{"event", "start", "stop"}] [s since the epoch], scan stamps
     topics: dict = field(default_factory=dict)
 
     @property
@@ -140,6 +141,18 @@ class SessionSummary:
 # ----------------------------------------------------------------------------------------------------------
 # Ground truth at the scan stamps
 # ----------------------------------------------------------------------------------------------------------
+def event_intervals(t: np.ndarray, events: np.ndarray, epoch: int) -> list[dict]:
+    """The ground truth's events as intervals of scan stamps: [{"event": name, "start", "stop"}] [s on the
+    simulated clock], ``stop`` the stamp of the last scan inside (a fall is Fall Risk from start to stop)."""
+    out = []
+    for bit, name in EVENT_NAMES.items():
+        on = ((events & bit) > 0).astype(np.int8)
+        d = np.diff(np.concatenate([[0], on, [0]]))
+        for a, b in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)):
+            out.append({"event": name, "start": round(epoch + float(t[a]), 6), "stop": round(epoch + float(t[b - 1]), 6)})
+    return sorted(out, key=lambda e: e["start"])
+
+
 def scan_times(duration: float, lrf: LrfConfig, rng: np.random.Generator) -> np.ndarray:
     """Scan stamps [s]: the nominal period with a little jitter, strictly increasing, within [0, duration)."""
     n = int(math.floor(duration * lrf.rate))
@@ -408,7 +421,8 @@ def simulate_session(subject: Subject, duration: float, seed: int, path: Path | 
         fall_risk_episodes=len(episodes(gt.label)),
         events={name: int(np.sum(np.diff(np.concatenate([[0], (gt.events & bit) > 0]).astype(int)) == 1))
                 for bit, name in EVENT_NAMES.items()},
-        bag=str(path) if path is not None else None)
+        bag=str(path) if path is not None else None,
+        event_intervals=event_intervals(gt.t, gt.events, setup.epoch))
     if path is None:
         summary._gt = gt  # type: ignore[attr-defined]  (for callers that want the arrays)
         return summary

@@ -104,3 +104,17 @@ def test_the_rollator_keeps_to_the_corridor():
             tr = simulate_walk(subj, 62.0, rng)
             worst = max(worst, float(np.max(np.abs(tr.rollator[:, 1]))))
     assert worst < 0.45
+
+
+def test_manifest_entry_marks_every_fall_with_its_interval():
+    subj = make_subject("p", "stumbling")
+    prof = dataclasses.replace(subj.profile, **dict(_NO_EVENTS, stumble_rate=4.0))
+    r = simulate_session(dataclasses.replace(subj, profile=prof), 120.0, seed=2, setup=NO_CAMERA)
+    gt = r._gt
+    falls = [e for e in r.as_dict()["event_intervals"] if e["event"] == "fall"]
+    assert len(falls) == r.events["fall"] >= 1
+    stamps = NO_CAMERA.epoch + gt.t
+    for e in falls:
+        inside = (stamps >= e["start"] - 1e-6) & (stamps <= e["stop"] + 1e-6)
+        assert np.all(gt.label[inside] == StabilityLabel.FALL_RISK) and np.all(gt.events[inside] & EVENT_FALL)
+    assert r.as_dict()["subject"]["segments"]["leg_length"] == pytest.approx(subj.body.leg_length, abs=1e-6)
