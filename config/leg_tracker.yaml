@@ -3,8 +3,9 @@
 # (`gaitstab doctor` validates this file against them; regenerate with gaitstab_ros.legs.config.params_yaml).
 # Frames: base_link x forward, y left, z up; the user walks behind the rollator at negative x. Units SI.
 # The defaults match the simulated rollator (laser at x = -0.25 m facing backwards) and were tuned on simulated
-# seeds 101-103 of the default cohort (never on the held-out evaluation seeds; see docs/results.md); the motion
-# roles and phase prior were re-fitted to the simulator's walker from real gait (gaitstab_ros/sim/gait_walker.py).
+# seeds 101-103 of the default cohort and 104 of the healthy one (never on the held-out evaluation seeds; see
+# docs/results.md); the motion roles and phase prior were re-fitted to the simulator's walker from real gait
+# (gaitstab_ros/sim/gait_walker.py); round 2 added the fore-aft separation term (double_support_*).
 /leg_tracker:
   ros__parameters:
     # seed of the tracker's random number generator (runs are reproducible) (0..inf)
@@ -99,6 +100,10 @@
     terminal_swing_stay: 0.4
     # a double support is named after the leading foot: the left leg this far ahead of the right makes LDS 73% likely against RDS (logistic); 0 leaves it to the phase order [m] (0..10)
     leading_foot_scale: 0.05
+    # likelihood term of the legs' fore-aft separation: with the legs closer than this along x (base_link) a double support is down-weighted (logistic of width double_support_separation_width; half weight at this separation); 0: off [m] (0..1)
+    double_support_min_separation: 0.05
+    # width of the logistic of double_support_min_separation [m] (0.001..1)
+    double_support_separation_width: 0.02
     # gait-phase probabilities at (re)start (0..1)
     initial_mode_probabilities: [0.25, 0.25, 0.25, 0.25]
     # a leg is visible in a scan when the probability that it was detected exceeds this (0..1)

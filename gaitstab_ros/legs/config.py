@@ -141,6 +141,12 @@ PARAMS: list[ParamSpec] = [
     ParamSpec("leading_foot_scale", 0.05, "a double support is named after the leading foot: the left leg this far "
               "ahead of the right makes LDS 73% likely against RDS (logistic); 0 leaves it to the phase order",
               minimum=0.0, maximum=10.0, unit="m"),
+    ParamSpec("double_support_min_separation", 0.05, "likelihood term of the legs' fore-aft separation: with the "
+              "legs closer than this along x (base_link) a double support is down-weighted (logistic of width "
+              "double_support_separation_width; half weight at this separation); 0: off",
+              minimum=0.0, maximum=1.0, unit="m"),
+    ParamSpec("double_support_separation_width", 0.02, "width of the logistic of double_support_min_separation",
+              minimum=0.001, maximum=1.0, unit="m"),
     ParamSpec("initial_mode_probabilities", [0.25, 0.25, 0.25, 0.25], "gait-phase probabilities at (re)start",
               minimum=0.0, maximum=1.0, length=4),
     # --- track management ---------------------------------------------------------------------------------
@@ -213,6 +219,8 @@ class LegTrackerConfig:
     terminal_swing: bool
     terminal_swing_stay: float
     leading_foot_scale: float
+    double_support_min_separation: float
+    double_support_separation_width: float
     initial_mode_probabilities: tuple[float, ...]
     visible_threshold: float
     reacquire_after: float

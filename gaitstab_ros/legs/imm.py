@@ -103,6 +103,24 @@ def name_double_support(mu: np.ndarray, lead: float, scale: float) -> np.ndarray
     return out / out.sum()
 
 
+def weigh_double_support_by_separation(mu: np.ndarray, is_double_support: np.ndarray, separation: float,
+                                       min_separation: float, width: float) -> np.ndarray:
+    """Likelihood term of the legs' fore-aft separation: a double support has one foot about a step ahead.
+
+    ``separation`` [m] is ``x_left - x_right`` in base_link. The double-support states (``is_double_support``,
+    bool (S,)) are weighed with ``sigmoid((|separation| - min_separation) / width)``, the single-support ones
+    with 1, then ``mu`` is renormalised: with the legs side by side (the swing leg passing the stance leg, or a
+    freezing shuffle) a double support is unlikely, whatever the velocities say. ``min_separation <= 0`` or
+    ``width <= 0`` leaves ``mu`` as it is.
+    """
+    if min_separation <= 0 or width <= 0:
+        return mu
+    z = np.clip((abs(separation) - min_separation) / width, -50.0, 50.0)
+    factor = np.where(is_double_support, 1.0 / (1.0 + np.exp(-z)), 1.0)
+    out = np.maximum(np.asarray(mu, float) * factor, _FLOOR)
+    return out / out.sum()
+
+
 # The two terminal-swing states of the chain (see :class:`GaitChain`): (swing phase, the double support it ends in).
 _TERMINAL = ((GaitPhase.LEFT_STANCE_RIGHT_SWING, GaitPhase.RIGHT_DOUBLE_SUPPORT),
              (GaitPhase.RIGHT_STANCE_LEFT_SWING, GaitPhase.LEFT_DOUBLE_SUPPORT))

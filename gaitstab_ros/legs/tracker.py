@@ -28,7 +28,7 @@ import numpy as np
 from gaitstab_ros.legs.config import LegTrackerConfig
 from gaitstab_ros.legs.detection import Detections, LegDetector
 from gaitstab_ros.legs.estimate import GaitEstimate, LegEstimate, TrackStatus
-from gaitstab_ros.legs.imm import name_double_support
+from gaitstab_ros.legs.imm import name_double_support, weigh_double_support_by_separation
 from gaitstab_ros.legs.imm_pf import ImmPdaParticleFilter
 from gaitstab_ros.legs.motion import GaitSpeedEstimator
 from gaitstab_ros.types import GaitPhase, LaserScanData
@@ -66,6 +66,9 @@ class LegTracker:
         self.config = config
         self.detector = LegDetector(config)
         self.filter = ImmPdaParticleFilter(config, rng)
+        # chain states reported as a double support (for the separation term)
+        self._ds_states = np.isin(self.filter.chain.phase,
+                                  (GaitPhase.LEFT_DOUBLE_SUPPORT, GaitPhase.RIGHT_DOUBLE_SUPPORT))
         self.speeds = GaitSpeedEstimator(config.speed_tau, config.swing_speed_init, config.swing_speed_min,
                                          config.preswing_speed_share, config.loading_speed_share)
         self.resets: Counter[str] = Counter()  # why tracks restarted, for evaluation and diagnostics
@@ -121,6 +124,10 @@ class LegTracker:
         pos = f.position_moments()[0]
         f.set_state_probabilities(name_double_support(f.state_mu, float(pos[0, 0] - pos[1, 0]),
                                                       self.config.leading_foot_scale))
+        if visible.all():  # the separation is measured only with both legs detected (else: the prediction's own)
+            f.set_state_probabilities(weigh_double_support_by_separation(
+                f.state_mu, self._ds_states, float(pos[0, 0] - pos[1, 0]),
+                self.config.double_support_min_separation, self.config.double_support_separation_width))
         self.speeds.update(pos, bool(visible.all()), f.mu, dt)
         self.unseen = np.where(visible, 0.0, self.unseen + dt)
         self.last_stamp = stamp

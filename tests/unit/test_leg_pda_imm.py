@@ -220,3 +220,22 @@ def test_terminal_swing_names_the_double_support_a_scan_after_the_leg_stops():
     # as soon as the leg moves like a stance leg, the chain with terminal swing only once that has lasted
     assert _double_support_scan(False) == 10
     assert 11 <= _double_support_scan(True) <= 12  # terminal_swing_stay 0.4 per 40 ms: 1-2 scans of 25 ms
+
+
+def test_separation_term_down_weights_double_support_with_the_legs_side_by_side():
+    from gaitstab_ros.legs.imm import weigh_double_support_by_separation
+    mu = np.array([0.4, 0.1, 0.3, 0.2])  # LDS, LS/RSw, RDS, RS/LSw
+    ds = np.array([True, False, True, False])
+    # legs side by side (0): DS weighed by sigmoid(-0.15 / 0.03) = 0.006693; SS by 1
+    f = 1.0 / (1.0 + np.exp(5.0))
+    expect = mu * np.where(ds, f, 1.0)
+    out = weigh_double_support_by_separation(mu, ds, 0.0, 0.15, 0.03)
+    np.testing.assert_allclose(out, expect / expect.sum(), rtol=1e-9)
+    # half weight at the threshold, in either direction of the lead
+    for sep in (0.15, -0.15):
+        out = weigh_double_support_by_separation(mu, ds, sep, 0.15, 0.03)
+        expect = mu * np.where(ds, 0.5, 1.0)
+        np.testing.assert_allclose(out, expect / expect.sum(), rtol=1e-9)
+    # a step apart: (almost) unchanged; switched off: unchanged
+    np.testing.assert_allclose(weigh_double_support_by_separation(mu, ds, 0.4, 0.15, 0.03), mu, atol=1e-3)
+    assert weigh_double_support_by_separation(mu, ds, 0.0, 0.0, 0.03) is mu
