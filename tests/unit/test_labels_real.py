@@ -44,3 +44,24 @@ def test_simulated_healthy_walker_stays_inside_the_real_thresholds(seed):
     ok = ms["valid"]
     labels = label_frames(ms["margin"][ok], ms["phase"][ok], REAL_HEALTHY_THRESHOLDS)
     assert np.all(labels == StabilityLabel.SAFE)
+
+
+@pytest.mark.parametrize("height", [1.55, 1.70, 1.85])
+def test_normal_mot_through_the_leg_model_has_no_fall_risk_frames(height):
+    """OpenSim's real unimpaired cycle (normal.mot) driving the walker's chain (`--from-mocap`), at three body
+    heights: every frame Safe, with the same headroom as the marker trials."""
+    from gaitstab_ros.sim.mocap_walk import load_walk
+
+    path = SHARED / "opensim" / "normal.mot"
+    if not path.exists():
+        pytest.skip(f"needs {path}")
+    walk, _ = load_walk(path, height)
+    trial, com = walk_to_trial(walk, t0=1.0)
+    ms = gaitstats.margin_series(trial, com)
+    ok = ms["valid"]
+    assert ok.sum() > 200
+    phase, margin = ms["phase"][ok], ms["margin"][ok]
+    assert np.all(label_frames(margin, phase, REAL_HEALTHY_THRESHOLDS) == StabilityLabel.SAFE)
+    ds = np.isin(phase, [0, 2])
+    assert margin[ds].min() - REAL_HEALTHY_THRESHOLDS.double_support >= HEADROOM
+    assert margin[~ds].min() - REAL_HEALTHY_THRESHOLDS.single_support >= HEADROOM
