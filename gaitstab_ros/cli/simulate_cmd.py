@@ -40,8 +40,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from gaitstab_ros.cli import CliError
     from gaitstab_ros.sim.dataset import (DEFAULT_DURATION, default_cohort, make_sample_bag, random_subjects,
                                           simulate_dataset)
@@ -83,13 +81,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         subjects = random_subjects(args.subjects or len(args.profile), args.profile, args.seed)
 
-    bar = tqdm(total=100, unit="%", file=sys.stderr, disable=args.quiet, desc="simulate",
-               bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f}% [{elapsed}<{remaining}]")
-
-    def progress(f: float) -> None:
-        bar.n = round(100 * f, 1)
-        bar.refresh()
-
+    bar, progress = _progress_bar(args.quiet)
     try:
         manifest = simulate_dataset(subjects, duration, args.seed, args.out, setup, progress)
     finally:
@@ -103,9 +95,21 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_mocap(args: argparse.Namespace, setup) -> int:
+def _progress_bar(quiet: bool):
+    """A percentage bar on stderr and the ``progress(fraction)`` callback that moves it."""
     from tqdm import tqdm
 
+    bar = tqdm(total=100, unit="%", file=sys.stderr, disable=quiet, desc="simulate",
+               bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f}% [{elapsed}<{remaining}]")
+
+    def progress(f: float) -> None:
+        bar.n = round(100 * f, 1)
+        bar.refresh()
+
+    return bar, progress
+
+
+def _run_mocap(args: argparse.Namespace, setup) -> int:
     from gaitstab_ros.cli import CliError
     from gaitstab_ros.sim.mocap import MocapError
     from gaitstab_ros.sim.mocap_walk import load_walk, simulate_mocap
@@ -116,13 +120,7 @@ def _run_mocap(args: argparse.Namespace, setup) -> int:
         raise CliError(" ".join(str(exc).split())) from None
     except ImportError as exc:  # ezc3d for .c3d files
         raise CliError(f"cannot read {args.from_mocap.name}: {exc}") from None
-    bar = tqdm(total=100, unit="%", file=sys.stderr, disable=args.quiet, desc="simulate",
-               bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f}% [{elapsed}<{remaining}]")
-
-    def progress(f: float) -> None:
-        bar.n = round(100 * f, 1)
-        bar.refresh()
-
+    bar, progress = _progress_bar(args.quiet)
     try:
         manifest, s = simulate_mocap(args.from_mocap, args.out, args.height, args.seed, setup, progress, loaded)
     finally:

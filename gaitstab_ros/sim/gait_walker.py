@@ -556,19 +556,7 @@ class _Walk:
 
     # -- the body follows the loaded foot -------------------------------------------------------------
     def _anchor(self, pts: dict, contact: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Pelvis trajectory (N, 3) in odom that keeps the loaded foot's lowest point still on the floor."""
-        n = len(t)
-        low, vel = [], []
-        for side in ("left", "right"):
-            p, v = _contact_point(np.stack([pts[f"{nm}_{side}"] for nm in ("heel", "ball", "toe")], axis=1))
-            low.append(p)
-            vel.append(v)
-        # load: 1 on a single stance foot; in double support from the trailing to the leading foot
-        w = _load_share(contact, t)
-        v = -(w[:, :1] * vel[0][:, :2] + w[:, 1:] * vel[1][:, :2])
-        xy = np.cumsum(np.vstack([np.zeros((1, 2)), (v[1:] + v[:-1]) / 2 * DT]), axis=0)
-        z = -(w[:, 0] * low[0][:, 2] + w[:, 1] * low[1][:, 2])
-        return np.column_stack([xy, z])
+        return anchor_pelvis(pts, contact, t)
 
     def _fix_feet(self, world: dict, contact: np.ndarray) -> None:
         """Make the contacts exact: a stance foot does not slide and stands on the floor; a swing foot stays
@@ -858,6 +846,23 @@ def _turn_rows(axes: np.ndarray, angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
     rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     return np.einsum("ij,njk->nik", rz, axes)
+
+
+def anchor_pelvis(pts: dict, contact: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Pelvis trajectory (N, 3) in odom that keeps the loaded foot's floor contact still: ``pts`` holds each
+    leg's ``{heel,ball,toe}_{left,right}`` (N, 3) relative to the pelvis, ``contact`` (N, 2) the feet's
+    contacts. The load is 1 on a single stance foot and passes from the trailing to the leading foot over a
+    double support (``_load_share``); the pelvis moves against the loaded contact point's velocity."""
+    low, vel = [], []
+    for side in ("left", "right"):
+        p, v = _contact_point(np.stack([pts[f"{nm}_{side}"] for nm in ("heel", "ball", "toe")], axis=1))
+        low.append(p)
+        vel.append(v)
+    w = _load_share(contact, t)
+    v = -(w[:, :1] * vel[0][:, :2] + w[:, 1:] * vel[1][:, :2])
+    xy = np.cumsum(np.vstack([np.zeros((1, 2)), (v[1:] + v[:-1]) / 2 * DT]), axis=0)
+    z = -(w[:, 0] * low[0][:, 2] + w[:, 1] * low[1][:, 2])
+    return np.column_stack([xy, z])
 
 
 def _knee_ik(hip: np.ndarray, ankle: np.ndarray, body: Body, foot_dir: np.ndarray, keep_z: bool = False) -> np.ndarray:

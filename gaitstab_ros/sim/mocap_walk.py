@@ -46,7 +46,7 @@ import numpy as np
 
 from gaitstab_ros.sim import gaitstats
 from gaitstab_ros.sim import kinematics as kin
-from gaitstab_ros.sim.gait_walker import DT, KinematicWalk, _contact_point, _load_share, _smooth, _toe_joint
+from gaitstab_ros.sim.gait_walker import DT, KinematicWalk, _smooth, _toe_joint, anchor_pelvis
 from gaitstab_ros.sim.mocap import JointAngleTrial, LandmarkTrial, MocapError, load_trial
 from gaitstab_ros.sim.profiles import Body, Subject, get_profile, make_subject
 from gaitstab_ros.sim.walker import Strike
@@ -286,16 +286,9 @@ def walk_from_angles(trial: JointAngleTrial, subject: Subject, laser_x: float = 
     rel = LandmarkTrial(trial.name, tg, {**pts, "pelvis": np.zeros((len(tg), 3))}, height=body.height)
     contacts = gaitstats.detect_contacts(rel)
     contact = contact_series(contacts, tg)
-    # the body follows its loaded foot (gait_walker's anchor)
-    low, vel = [], []
-    for side in SIDES:
-        p, v = _contact_point(np.stack([pts[f"{nm}_{side}"] for nm in ("heel", "ball", "toe")], axis=1))
-        low.append(p)
-        vel.append(v)
-    w = _load_share(contact, tg)
-    v = -(w[:, :1] * vel[0][:, :2] + w[:, 1:] * vel[1][:, :2])
-    xy = np.cumsum(np.vstack([np.zeros((1, 2)), (v[1:] + v[:-1]) / 2 * DT]), axis=0)
-    z = -(w[:, 0] * low[0][:, 2] + w[:, 1] * low[1][:, 2])
+    # the body follows its loaded foot (as the walker's)
+    anchored = anchor_pelvis(pts, contact, tg)
+    xy, z = anchored[:, :2], anchored[:, 2]
     tx, tz = trial.translations.get("pelvis_tx"), trial.translations.get("pelvis_tz")
     source = "anchored on the stance foot"
     if tx is not None and float(np.ptp(tx)) > 0.3:
