@@ -2,8 +2,10 @@
 
 A bundle is two files in one folder: ``<name>.pt`` (a torch ``state_dict``, loaded with
 ``weights_only=True``) and ``<name>.json`` (format version, model and training configuration, feature
-layout, normalisation statistics, window, the weights' sha256, metrics). Loading checks every one of those
-and raises :class:`ModelFileError` with a message that says what is wrong and how to rebuild.
+layout, normalisation statistics, window, the weights' sha256, metrics), with their checksums in the
+folder's ``SHA256SUMS`` (which ``gaitstab doctor`` checks too). Loading checks every one of those, the card
+itself against ``SHA256SUMS`` (an edited normalisation or window would otherwise load and change every
+decision), and raises :class:`ModelFileError` with a message that says what is wrong and how to rebuild.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from gaitstab_ros.stability.model import ModelConfig, build_model
 
 FORMAT_VERSION = 1
 REBUILD_HINT = "rebuild it with `gaitstab train`"
+CHECKSUMS = "SHA256SUMS"
 
 
 class ModelFileError(RuntimeError):
@@ -57,7 +60,23 @@ def save_bundle(folder: Path | str, name: str, model: nn.Module, config: ModelCo
         **(meta or {}),
     }
     card.write_text(json.dumps(doc, indent=2, sort_keys=False) + "\n")
+    sums = _read_checksums(folder)
+    sums.update({weights.name: _sha256(weights), card.name: _sha256(card)})
+    (folder / CHECKSUMS).write_text("".join(f"{d}  {n}\n" for n, d in sorted(sums.items())))
     return weights, card
+
+
+def _read_checksums(folder: Path) -> dict[str, str]:
+    """{file name: sha256} of the folder's ``SHA256SUMS`` (empty if there is none; malformed lines skipped)."""
+    path = folder / CHECKSUMS
+    if not path.is_file():
+        return {}
+    out = {}
+    for line in path.read_text().splitlines():
+        parts = line.split()
+        if len(parts) == 2 and not line.startswith("#"):
+            out[parts[1].lstrip("*")] = parts[0]
+    return out
 
 
 def load_bundle(card_path: Path | str) -> ModelBundle:
@@ -100,5 +119,12 @@ def load_bundle(card_path: Path | str) -> ModelBundle:
         raise ModelFileError(f"weights {weights} do not fit the model {config.to_dict()}: "
                              f"{first[0] if first else exc}; {REBUILD_HINT}") from None
     model.eval()
+    listed = _read_checksums(card_path.parent)
+    if card_path.name not in listed:
+        raise ModelFileError(f"model card {card_path} is not listed in {card_path.parent / CHECKSUMS}: its "
+                             f"normalisation and configuration cannot be verified; {REBUILD_HINT}")
+    if _sha256(card_path) != listed[card_path.name]:
+        raise ModelFileError(f"model card {card_path} does not match its checksum in {CHECKSUMS} (edited or corrupt: "
+                             f"normalisation, window or configuration changed); {REBUILD_HINT}")
     meta = {k: v for k, v in doc.items() if k not in ("model", "normalisation")}
     return ModelBundle(model, config, standardizer, window, meta)

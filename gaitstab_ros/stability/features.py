@@ -40,8 +40,8 @@ class Standardizer:
         if list(d.get("features", [])) != list(FEATURES):
             raise ValueError(f"feature layout {d.get('features')} differs from {list(FEATURES)}")
         mean, std = np.asarray(d["mean"], float), np.asarray(d["std"], float)
-        if mean.shape != (N_FEATURES,) or std.shape != (N_FEATURES,) or not (np.all(np.isfinite(mean))
-                                                                          and np.all(std > 0)):
+        if mean.shape != (N_FEATURES,) or std.shape != (N_FEATURES,) or not (
+                np.all(np.isfinite(mean)) and np.all(np.isfinite(std)) and np.all(std > 0)):
             raise ValueError("normalisation statistics have the wrong shape or are not finite/positive")
         return Standardizer(mean, std)
 

@@ -182,3 +182,27 @@ def test_bundle_round_trip_and_corruption(tmp_path):
         load_bundle(card)
     with pytest.raises(ModelFileError, match="not found"):
         load_bundle(tmp_path / "nothing.json")
+
+
+def test_an_edited_or_unverifiable_card_does_not_load(tmp_path):
+    """The normalisation and window live in the card, not in the weights: an edited mean (which turned 550 SAFE
+    into 540 FALL_RISK in a fault test) must fail its checksum; a non-finite std and a card without checksums
+    must fail too."""
+    card = _bundle(tmp_path)
+    original = card.read_text()
+    doc = json.loads(original)
+    mean = list(doc["normalisation"]["mean"])
+    mean[0] += 0.3
+    card.write_text(json.dumps({**doc, "normalisation": {**doc["normalisation"], "mean": mean}}))
+    with pytest.raises(ModelFileError, match="does not match its checksum"):
+        load_bundle(card)
+    std = list(doc["normalisation"]["std"])
+    std[2] = float("inf")
+    card.write_text(json.dumps({**doc, "normalisation": {**doc["normalisation"], "std": std}}))
+    with pytest.raises(ModelFileError, match="not finite"):
+        load_bundle(card)
+    card.write_text(original)
+    assert load_bundle(card).window == 20
+    (tmp_path / "SHA256SUMS").unlink()
+    with pytest.raises(ModelFileError, match="cannot be verified"):
+        load_bundle(card)
