@@ -56,7 +56,6 @@ from gaitstab_ros.sim.body import two_link_knee
 from gaitstab_ros.sim.walker import (EVENT_FREEZE, EVENT_LURCH, EVENT_RELEASE, EVENT_STUMBLE, SampledWalk, Strike,
                                      _Event, schedule_events)
 
-GRAVITY = 9.81
 DT = 0.01  # [s] sampling step of the walk
 
 EVENT_FALL = 16
@@ -122,10 +121,7 @@ FALL_COLLAPSE, FALL_STAND = 0.8, 1.5   # [s]
 FREEZE_TIP = (4.0, 12.0)           # [deg] forward tip of both legs at the end of a freeze
 LURCH_ADDUCTION = (10.0, 18.0)     # [deg] stance-hip adduction of a lateral loss of balance
 FALL_REST = (2.0, 4.0)             # [s] resting on the rollator
-# The user keeps to the middle of the corridor: each step's width offset steers by this share of the
-# pelvis's lateral offset (at most LANE_MAX_SHIFT [m] per step).
-LANE_GAIN, LANE_MAX_SHIFT = 0.15, 0.02
-MIN_CLEARANCE = 0.012              # [m] at 1.65 m body height; real minimum toe clearance is 1-2 cm             # the grips stay within this share of the arm's length
+MIN_CLEARANCE = 0.012              # [m] at 1.65 m body height; real minimum toe clearance is 1-2 cm
 
 
 @dataclass
