@@ -48,6 +48,7 @@
     # -- tracker logic
     gate_chi2: 13.815510557964274
     max_consecutive_rejections: 10
-    stale_after: 0.2
+    # the UKF predicts through camera gaps up to this long (error table: docs/com.md, scripts/com_gap_error.py)
+    prediction_horizon: 1.0
     max_measurement_delay: 0.5
     time_jump_tolerance: 1.0

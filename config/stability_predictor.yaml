@@ -10,6 +10,9 @@
     warmup_frames: 40
     max_input_age: 0.25
     pair_timeout: 0.1
+    max_com_age: 1.0
+    alarm_beyond_horizon: false
+    max_clock_skew: 0.1
     heartbeat_period: 0.1
     deadline: 0.2
     diagnostics_period: 1.0

@@ -29,7 +29,7 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image
 
 from gaitstab_msgs.msg import BodyKeypoints, CenterOfMass, GaitState
-from gaitstab_nodes.convert import (center_of_mass_to_msg, depth_from_msg, intrinsics_from_msg,
+from gaitstab_nodes.convert import (center_of_mass_to_msg, new_session_id, depth_from_msg, intrinsics_from_msg,
                                     keypoints_from_msg, stamp_ns)
 from gaitstab_nodes.params import declare_parameters
 from gaitstab_nodes.qos import STATE_QOS
@@ -50,6 +50,7 @@ class ComEstimatorNode(Node):
         except ParameterError as exc:
             raise StartupError(str(exc)) from None
         self.frame_id = self.values["base_frame"]
+        self.session_id = new_session_id()  # in every com_state: consumers see a restart
         self.pub = self.create_publisher(CenterOfMass, "com_state", STATE_QOS)
         # camera subscriptions first: when several callbacks are ready at once, rclpy serves them in this order,
         # so a detection is fused before the gait_state that follows it
@@ -61,7 +62,8 @@ class ComEstimatorNode(Node):
         self.get_logger().info(
             f"CoM UKF '{v['motion_model']}' (sigma_v {v['sigma_v']} m/s, sigma_omega {v['sigma_omega']} rad/s, "
             f"obs sigma {v['obs_sigma']} m); camera at {v['camera_position']} m, rpy {v['camera_rpy']} rad in "
-            f"{self.frame_id}; STALE after {v['stale_after']} s")
+            f"{self.frame_id}; predicting through camera gaps up to {v['prediction_horizon']} s (then STALE); "
+            f"session {self.session_id}")
 
     def _warn(self, what: str, exc: Exception) -> None:
         self.get_logger().warning(f"{what} rejected: {type(exc).__name__}: {exc}", throttle_duration_sec=5.0)
@@ -94,7 +96,7 @@ class ComEstimatorNode(Node):
             self._warn("gait_state", exc)
             est = ComEstimate(stamp_ns(msg.header.stamp), *([float("nan")] * 4), [float("nan")] * 16, False,
                               float("inf"), ComStatus.STALE)
-        self.pub.publish(center_of_mass_to_msg(est, msg.header.stamp, self.frame_id))
+        self.pub.publish(center_of_mass_to_msg(est, msg.header.stamp, self.frame_id, self.session_id))
         c = self.pipeline.counters
         if c.estimates % _LOG_EVERY == 0:
             self.get_logger().info(f"counters: {c.as_dict()}")

@@ -55,8 +55,9 @@ def _leg_to_msg(leg: LegEstimate, valid: bool) -> LegState:
     return m
 
 
-def gait_state_to_msg(est: GaitEstimate, stamp: Time, frame_id: str = "base_link") -> GaitState:
-    """A GaitState stamped ``stamp`` (the scan's own header stamp). LOST leaves the leg fields zero."""
+def gait_state_to_msg(est: GaitEstimate, stamp: Time, frame_id: str = "base_link", session_id: int = 0) -> GaitState:
+    """A GaitState stamped ``stamp`` (the scan's own header stamp). LOST leaves the leg fields zero;
+    ``session_id`` is the publishing tracker's (see :func:`new_session_id`)."""
     msg = GaitState()
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
@@ -68,7 +69,16 @@ def gait_state_to_msg(est: GaitEstimate, stamp: Time, frame_id: str = "base_link
     msg.phase = int(est.phase)
     msg.phase_probabilities = [float(v) for v in p.astype(np.float32)]
     msg.status = int(est.status)
+    msg.session_id = int(session_id)
     return msg
+
+
+def new_session_id() -> int:
+    """A random non-zero uint32 for a node's ``session_id`` (GaitState, CenterOfMass): a restarted node
+    draws a new one, so consumers see the restart in the messages themselves."""
+    import secrets
+
+    return 1 + secrets.randbelow(2**32 - 1)
 
 
 def _leg_from_msg(m: Any) -> LegEstimate:
@@ -110,7 +120,8 @@ def body_keypoints_to_msg(names, uv, confidence, width: int, height: int, header
     return msg
 
 
-def center_of_mass_to_msg(est: ComEstimate, stamp: Time, frame_id: str = "base_link") -> CenterOfMass:
+def center_of_mass_to_msg(est: ComEstimate, stamp: Time, frame_id: str = "base_link",
+                          session_id: int = 0) -> CenterOfMass:
     """CenterOfMass stamped ``stamp`` (the gait_state's own Time, copied). Before the first detection the
     position fields are NaN, time_since_measurement is inf and status STALE."""
     msg = CenterOfMass()
@@ -121,6 +132,7 @@ def center_of_mass_to_msg(est: ComEstimate, stamp: Time, frame_id: str = "base_l
     msg.measured = bool(est.measured)
     msg.time_since_measurement = float(est.time_since_measurement)
     msg.status = int(est.status)
+    msg.session_id = int(session_id)
     return msg
 
 
@@ -133,15 +145,17 @@ from gaitstab_ros.stability.alarm import ComSample, Decision, GaitSample  # noqa
 
 
 def gait_sample_from_msg(msg: Any) -> GaitSample:
-    """The predictor's view of a GaitState: leg positions [m] in base_link, phase, tracking status."""
+    """The predictor's view of a GaitState: leg positions [m] in base_link, phase, tracking status, session.
+    (Bags recorded before ``session_id`` existed decode without it: 0.)"""
     return GaitSample(stamp_ns(msg.header.stamp), (float(msg.left.x), float(msg.left.y)),
                       (float(msg.right.x), float(msg.right.y)), int(msg.phase), int(msg.status),
-                      bool(msg.left.visible or msg.right.visible))
+                      bool(msg.left.visible or msg.right.visible), int(getattr(msg, "session_id", 0)))
 
 
 def com_sample_from_msg(msg: Any) -> ComSample:
-    """The predictor's view of a CenterOfMass: position [m] in base_link and status."""
-    return ComSample(stamp_ns(msg.header.stamp), (float(msg.x), float(msg.y)), int(msg.status))
+    """The predictor's view of a CenterOfMass: position [m] in base_link, status, age [s], session."""
+    return ComSample(stamp_ns(msg.header.stamp), (float(msg.x), float(msg.y)), int(msg.status),
+                     float(msg.time_since_measurement), int(getattr(msg, "session_id", 0)))
 
 
 def fall_risk_to_msg(d: Decision, frame_id: str = "base_link") -> FallRisk:

@@ -19,7 +19,7 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 
 from gaitstab_msgs.msg import GaitState
-from gaitstab_nodes.convert import gait_state_to_msg, laser_scan_from_msg
+from gaitstab_nodes.convert import gait_state_to_msg, laser_scan_from_msg, new_session_id
 from gaitstab_nodes.params import declare_parameters
 from gaitstab_nodes.qos import STATE_QOS
 from gaitstab_nodes.runner import StartupError, run_node
@@ -40,19 +40,21 @@ class LegTrackerNode(Node):
         self.pub = self.create_publisher(GaitState, "gait_state", STATE_QOS)
         self.create_subscription(LaserScan, "scan", self.on_scan, qos_profile_sensor_data)
         self.scans = 0
+        self.session_id = new_session_id()  # in every gait_state: consumers see a restart
         self.get_logger().info(
             f"tracking legs: {self.config.particles_per_mode} particles per leg and phase, laser at "
             f"({self.config.laser_x:.3f}, {self.config.laser_y:.3f}, yaw {self.config.laser_yaw:.3f}) in "
-            f"{self.config.frame_id}")
+            f"{self.config.frame_id}; session {self.session_id}")
 
     def on_scan(self, msg: LaserScan) -> None:
         self.scans += 1
         try:
             out = gait_state_to_msg(self.tracker.step(laser_scan_from_msg(msg)), msg.header.stamp,
-                                    self.config.frame_id)
+                                    self.config.frame_id, self.session_id)
         except Exception as exc:  # never die on input data: answer the scan with LOST
             self.get_logger().error(f"scan rejected: {type(exc).__name__}: {exc}", throttle_duration_sec=5.0)
-            out = gait_state_to_msg(GaitEstimate.lost(float("nan")), msg.header.stamp, self.config.frame_id)
+            out = gait_state_to_msg(GaitEstimate.lost(float("nan")), msg.header.stamp, self.config.frame_id,
+                                    self.session_id)
         self.pub.publish(out)
 
 

@@ -28,7 +28,7 @@ from gaitstab_ros.params import ParameterError
 from gaitstab_ros.paths import models_dir
 from gaitstab_ros.stability.alarm import FallRiskMonitor
 from gaitstab_ros.stability.artifact import ModelFileError, load_bundle
-from gaitstab_ros.stability.config import NODE_NAME, PARAMS, monitor_config
+from gaitstab_ros.stability.config import HEARTBEAT_CHECKS_PER_PERIOD, NODE_NAME, PARAMS, monitor_config
 from gaitstab_ros.stability.inference import make_predictor
 from gaitstab_ros.stability.visual import frame_visual
 
@@ -60,7 +60,9 @@ class StabilityNode(Node):
         self._last_com = None
         self.create_subscription(GaitState, "gait_state", self.on_gait, STATE_QOS)
         self.create_subscription(CenterOfMass, "com_state", self.on_com, STATE_QOS)
-        self.create_timer(p["heartbeat_period"], self.on_heartbeat)
+        # checked several times per period: the longest silence is heartbeat_period (1 + 1/checks), inside
+        # the deadline (monitor_config checks it)
+        self.create_timer(p["heartbeat_period"] / HEARTBEAT_CHECKS_PER_PERIOD, self.on_heartbeat)
         self.create_timer(p["diagnostics_period"], self.on_diagnostics)
         self.latency = deque(maxlen=2000)  # [s] wall time of one decision (inference included)
         self.arrivals = {"gait_state": deque(maxlen=200), "com_state": deque(maxlen=200)}

@@ -42,6 +42,10 @@ def find_bags(root: Path) -> list[Path]:
     return sorted(p.parent.relative_to(root) for p in root.rglob("metadata.yaml"))
 
 
+# drawn anew each time a node starts (GaitState, CenterOfMass): two runs never share it
+RANDOM_BY_DESIGN = {"session_id"}
+
+
 def _fields(msg: Any) -> Iterator[tuple[str, Any]]:
     slots = getattr(msg, "__slots__", None)
     if slots is None and hasattr(msg, "__dataclass_fields__"):
@@ -98,6 +102,8 @@ def diff_values(a: Any, b: Any, rtol: float, path: str = "") -> str | None:
     if list(fa) != list(fb):
         return f"{path}: fields {list(fa)} != {list(fb)}"
     for name in fa:
+        if name in RANDOM_BY_DESIGN:
+            continue
         d = diff_values(fa[name], fb[name], rtol, f"{path}.{name}" if path else name)
         if d:
             return d

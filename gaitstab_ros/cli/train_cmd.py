@@ -66,6 +66,9 @@ def run(args: argparse.Namespace) -> int:
                   seed=args.seed)
     out = args.out or models_dir()
     res = train_shipped(sessions, out, cfg, data_info=info)
+    a = res["alarm"]
+    print(f"alarm chosen on validation: on {a['on_threshold']}, off {a['off_threshold']}, "
+          f"min_off_frames {a['min_off_frames']} (put them in config/stability_predictor.yaml)")
     print(f"wrote {res['weights']} and {res['card']} (best epoch {res['training']['best_epoch']}, "
           f"{res['training']['train_clips']} training clips, {res['training']['wall_s']} s)")
     return 0

@@ -98,8 +98,9 @@ PARAMS: list[ParamSpec] = [
               "which a detection is rejected", minimum=0.1, maximum=1e6),
     ParamSpec("max_consecutive_rejections", 10, "gated detections in a row before the track restarts at the "
               "newest", minimum=1, maximum=10000),
-    ParamSpec("stale_after", 0.2, "status STALE once no detection was accepted for this long", minimum=0.01,
-              maximum=60.0, unit="s"),
+    ParamSpec("prediction_horizon", 1.0, "the UKF predicts through a camera gap up to this long after the last "
+              "accepted detection (status OK, measured false); STALE beyond it (docs/com.md: error against gap "
+              "length)", minimum=0.01, maximum=60.0, unit="s"),
     ParamSpec("max_measurement_delay", 0.5, "detections up to this much older than the newest data are "
               "fused where they belong; older ones are rejected", minimum=0.0, maximum=5.0, unit="s"),
     ParamSpec("time_jump_tolerance", 1.0, "time going backwards by more than this resets the estimator (must "
@@ -143,7 +144,7 @@ def tracker_config(v: dict[str, Any]) -> TrackerConfig:
         raise ParameterError(f"parameter 'time_jump_tolerance' = {v['time_jump_tolerance']} must exceed "
                              f"'max_measurement_delay' = {v['max_measurement_delay']}")
     return TrackerConfig(gate_chi2=v["gate_chi2"], max_consecutive_rejections=v["max_consecutive_rejections"],
-                         stale_after=v["stale_after"], max_measurement_delay=v["max_measurement_delay"],
+                         prediction_horizon=v["prediction_horizon"], max_measurement_delay=v["max_measurement_delay"],
                          time_jump_tolerance=v["time_jump_tolerance"])
 
 

@@ -18,7 +18,7 @@ accepted camera detection.
 
 ``measured`` is true when a detection with a stamp after the previous estimate's and up to this one was
 fused; ``time_since_measurement`` counts from the newest accepted detection at or before the stamp;
-status is STALE when that exceeds ``stale_after`` (or before the first detection).
+status is STALE when that exceeds ``prediction_horizon`` (or before the first detection).
 """
 
 from __future__ import annotations
@@ -36,11 +36,11 @@ from gaitstab_ros.com.ukf import GATE_CHI2_2DOF_999, ComUkf, UkfConfig
 class TrackerConfig:
     """``gate_chi2``: squared Mahalanobis distance above which a detection is rejected (chi-square 2 dof;
     13.8 = 0.999 quantile); ``max_consecutive_rejections``: gated detections in a row before a restart;
-    ``stale_after`` [s]; ``max_measurement_delay`` [s]; ``time_jump_tolerance`` [s]."""
+    ``prediction_horizon`` [s]; ``max_measurement_delay`` [s]; ``time_jump_tolerance`` [s]."""
 
     gate_chi2: float = GATE_CHI2_2DOF_999
     max_consecutive_rejections: int = 10
-    stale_after: float = 0.5
+    prediction_horizon: float = 1.0
     max_measurement_delay: float = 0.5
     time_jump_tolerance: float = 1.0
 
@@ -77,7 +77,7 @@ class ComTracker:
         self.counters = counters if counters is not None else ComCounters()
         self._max_delay_ns = int(cfg.max_measurement_delay * NS_PER_S)
         self._jump_ns = int(cfg.time_jump_tolerance * NS_PER_S)
-        self._stale_ns = int(cfg.stale_after * NS_PER_S)
+        self._stale_ns = int(cfg.prediction_horizon * NS_PER_S)
         self._reset_state()
 
     # -- state ----------------------------------------------------------------------------------------

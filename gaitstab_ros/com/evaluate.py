@@ -48,6 +48,7 @@ class SessionTrace:
     est_cov: np.ndarray                # (G, 2, 2)
     status: np.ndarray                 # (G,) ComStatus
     measured: np.ndarray               # (G,) bool
+    age: np.ndarray                    # (G,) [s] time since the last accepted detection (inf before the first)
     raw_t: np.ndarray                  # (D,)
     raw: np.ndarray                    # (D, 2) CoM detections
     raw_spread: np.ndarray             # (D, 2) SD of each detection's votes
@@ -92,7 +93,7 @@ class SessionScore:
 def run_session(path: Path | str, values: dict[str, Any] | None = None, gait_topic: str = TOPIC_GAIT) -> SessionTrace:
     """Run the pipeline (parameters ``values``, defaults if None) over one bag."""
     pipe = build_pipeline(values)
-    gait_t, est, cov, status, measured = [], [], [], [], []
+    gait_t, est, cov, status, measured, age = [], [], [], [], [], []
     raw_t, raw, raw_sp, raw_n, post, truth_t, truth = [], [], [], [], [], [], []
     topics = (TOPIC_DEPTH_INFO, TOPIC_DEPTH, TOPIC_KEYPOINTS, gait_topic, TOPIC_TRUTH)
     with BagReader(path) as bag:
@@ -108,6 +109,7 @@ def run_session(path: Path | str, values: dict[str, Any] | None = None, gait_top
                 cov.append(np.asarray(e.covariance)[:2, :2])
                 status.append(int(e.status))
                 measured.append(e.measured)
+                age.append(e.time_since_measurement)
                 continue
             try:
                 if rm.topic == TOPIC_DEPTH_INFO:
@@ -130,6 +132,7 @@ def run_session(path: Path | str, values: dict[str, Any] | None = None, gait_top
         return np.asarray(a, dtype=float).reshape(shape)
     return SessionTrace(Path(path).name, np.asarray(gait_t, dtype=np.int64), arr(est, (-1, 2)), arr(cov, (-1, 2, 2)),
                         np.asarray(status, dtype=int), np.asarray(measured, dtype=bool),
+                        np.asarray(age, dtype=float),
                         np.asarray(raw_t, dtype=np.int64), arr(raw, (-1, 2)), arr(raw_sp, (-1, 2)),
                         np.asarray(raw_n, dtype=int), arr(post, (-1, 2)),
                         np.asarray(truth_t, dtype=np.int64), arr(truth, (-1, 2)), pipe.counters.as_dict())

@@ -161,7 +161,8 @@ class GaitState(_Stamped):
 
     def __init__(self, frame: str):
         legs = [(f"{side}_{name}", code) for side in ("left", "right") for name, code in _LEG]
-        super().__init__(frame, [*legs, ("phase", "B"), ("phase_probabilities", "4f"), ("status", "B")])
+        super().__init__(frame, [*legs, ("phase", "B"), ("phase_probabilities", "4f"), ("status", "B"),
+                                 ("session_id", "I")])
 
     def encode_many(self, stamps_ns: Sequence[int], position: np.ndarray, velocity: np.ndarray,
                     visible: np.ndarray, phase: np.ndarray, status: int = 0) -> list[bytes]:
@@ -185,7 +186,8 @@ class CenterOfMass(_Stamped):
 
     def __init__(self, frame: str):
         super().__init__(frame, [("x", "d"), ("y", "d"), ("v", "d"), ("omega", "d"), ("covariance", "16d"),
-                                 ("measured", "?"), ("time_since_measurement", "d"), ("status", "B")])
+                                 ("measured", "?"), ("time_since_measurement", "d"), ("status", "B"),
+                                 ("session_id", "I")])
 
     def encode_many(self, stamps_ns: Sequence[int], x: np.ndarray, y: np.ndarray, v: np.ndarray, omega: float = 0.0,
                     measured: bool = True, time_since_measurement: float = 0.0, status: int = 0) -> list[bytes]:

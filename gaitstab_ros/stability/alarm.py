@@ -1,24 +1,34 @@
 """The fall-risk monitor behind the stability node: pairs inputs, keeps the window, decides the state.
 
 It is pure logic over stamps in integer nanoseconds (the node passes message stamps and its own clock;
-integers, so an output's stamp equals its input's exactly), so tests can drive it frame by frame. Rules, in order of precedence (never SAFE on stale or missing input):
+integers, so an output's stamp equals its input's exactly), so tests can drive it frame by frame. Rules, in
+order of precedence (never SAFE on stale, missing or untimely input):
 
 1. A frame is one ``gait_state`` and the ``com_state`` with the same stamp. A gait frame whose CoM has
    not arrived within ``pair_timeout`` (of data time, i.e. when a newer gait frame comes) is decided
-   UNKNOWN | COM_STALE.
-2. A frame with gait status LOST, or gait older than ``max_input_age`` on the node clock, or whose legs
-   have not been seen by the laser (neither leg ``visible``) for longer than ``max_input_age`` (the tracker
-   coasting through a blind sensor), is UNKNOWN | LEGS_STALE; CoM status STALE or older than ``max_input_age`` is UNKNOWN | COM_STALE. Such a frame
-   also clears the window, because the network was trained on continuous sequences.
-3. Until ``warmup_frames`` consecutive good frames are in the window: UNKNOWN | WARMING_UP (the
-   probability is still computed and published).
-4. Inference failure: UNKNOWN | MODEL_ERROR, window cleared.
-5. Otherwise the hysteresis: FALL_RISK once p ≥ ``on_threshold``; back to SAFE only after
+   UNKNOWN | COM_STALE and clears the window (the CoM estimator is not answering).
+2. A stamp ahead of the node clock by more than ``max_clock_skew`` is UNKNOWN | CLOCK_AHEAD and clears the
+   window: ages are checked both ways, so a sender with a wrong clock is never "fresh". Such stamps do not
+   count as input for the heartbeat.
+3. A new ``session_id`` on gait_state or com_state (the leg tracker or CoM estimator restarted) clears the
+   window: a window must not reach back across a restart.
+4. Gait status LOST, gait older than ``max_input_age`` on the node clock, or legs not seen by the laser
+   (neither ``visible``) for longer than ``max_input_age`` (the tracker coasting through a blind sensor):
+   UNKNOWN | LEGS_STALE, window cleared. A CoM not yet initialised (NaN): UNKNOWN | COM_STALE, cleared.
+5. A CoM *beyond the prediction horizon* (status STALE, or ``time_since_measurement`` > ``max_com_age``)
+   keeps the window — the network sees the CoM's age as a feature and was trained through camera gaps — but
+   is decided UNKNOWN | COM_STALE; with ``alarm_beyond_horizon`` an alarm from the window is still
+   published as FALL_RISK (never SAFE). A CoM gap within the horizon is an ordinary frame.
+6. Until ``warmup_frames`` frames are in the window: UNKNOWN | WARMING_UP (the probability is published).
+7. Inference failure: UNKNOWN | MODEL_ERROR, window cleared.
+8. Otherwise the hysteresis: FALL_RISK once p ≥ ``on_threshold``; back to SAFE only after
    ``min_off_frames`` consecutive frames with p < ``off_threshold``.
-6. Time going backwards (a stamp older than the last frame by more than ``pair_timeout``) resets all.
+9. Time going backwards (a stamp older than the last frame by more than ``pair_timeout``) resets all.
 
-``heartbeat(now)`` gives an UNKNOWN decision when no frame was decided for ``max_input_age``, so that a
-controller hears that the inputs stopped, not only silence.
+``heartbeat(now)`` gives an UNKNOWN decision whenever nothing was decided for ``heartbeat_period`` on the
+node clock (the node calls it several times per period), so a controller hears within its deadline that
+the inputs stopped or are late, not only silence. It clears the window once the inputs are older than
+``max_input_age``.
 """
 
 from __future__ import annotations
@@ -33,6 +43,7 @@ from gaitstab_ros.stability.features import feature_vector
 
 SAFE, FALL_RISK, UNKNOWN = 0, 1, 2
 REASON_WARMING_UP, REASON_LEGS_STALE, REASON_COM_STALE, REASON_MODEL_ERROR = 1, 2, 4, 8
+REASON_CLOCK_AHEAD = 16
 GAIT_LOST = 2  # GaitState.LOST
 COM_STALE_STATUS = 1  # CenterOfMass.STALE
 
@@ -45,6 +56,7 @@ class GaitSample:
     phase: int  # GaitPhase
     status: int  # GaitState TRACKING / PARTIAL / LOST
     observed: bool = True  # at least one leg was detected in this scan (LegState.visible)
+    session: int = 0  # GaitState.session_id: changes when the leg tracker restarts
 
 
 @dataclass(frozen=True)
@@ -52,6 +64,8 @@ class ComSample:
     stamp: int  # [ns], the gait_state stamp it was predicted for
     xy: tuple[float, float]  # base_link [m]
     status: int  # CenterOfMass OK / STALE
+    age: float = 0.0  # [s] CenterOfMass.time_since_measurement (inf before the first detection)
+    session: int = 0  # CenterOfMass.session_id: changes when the CoM estimator restarts
 
 
 @dataclass(frozen=True)
@@ -71,6 +85,17 @@ class MonitorConfig:
     warmup_frames: int = 40
     max_input_age: float = 0.25  # [s]
     pair_timeout: float = 0.1  # [s] of data time
+    max_com_age: float = 1.0  # [s] CoM older than this (since its last camera detection) is beyond the horizon
+    alarm_beyond_horizon: bool = False  # publish FALL_RISK (never SAFE) from the window while the CoM is stale
+    max_clock_skew: float = 0.1  # [s] input stamps further ahead of the node clock are not trusted
+    heartbeat_period: float = 0.1  # [s] longest silence before an UNKNOWN heartbeat
+
+    def check(self) -> None:
+        """Cross-parameter checks (ValueError with the parameter names)."""
+        if not 0.0 <= self.off_threshold <= self.on_threshold <= 1.0:
+            raise ValueError("need 0 <= off_threshold <= on_threshold <= 1")
+        if self.heartbeat_period > self.max_input_age:
+            raise ValueError("heartbeat_period must not exceed max_input_age")
 
 
 class Hysteresis:
@@ -122,27 +147,37 @@ class FallRiskMonitor:
     """Feed it ``on_gait``/``on_com`` with the node clock ``now`` [ns]; each returns the decisions made."""
 
     def __init__(self, predictor: Predictor, cfg: MonitorConfig = MonitorConfig()):
-        if not 0.0 <= cfg.off_threshold <= cfg.on_threshold <= 1.0:
-            raise ValueError("need 0 <= off_threshold <= on_threshold <= 1")
+        cfg.check()
         self.predictor = predictor
         self.cfg = cfg
         self._max_age = int(round(cfg.max_input_age * 1e9))
         self._pair = int(round(cfg.pair_timeout * 1e9))
+        self._skew = int(round(cfg.max_clock_skew * 1e9))
+        self._hb = int(round(cfg.heartbeat_period * 1e9))
+        self._gait_session: int | None = None
+        self._com_session: int | None = None
         self._pending: dict[int, GaitSample] = {}
         self._coms: dict[int, ComSample] = {}
         self._last_stamp = _NEVER
         self._last_decided_clock = None
         self._watch_start = None
         self._hyst = Hysteresis(cfg.on_threshold, cfg.off_threshold, cfg.min_off_frames)
-        self.counters = {"frames": 0, "unpaired": 0, "resets": 0, "model_errors": 0}
+        self.counters = {"frames": 0, "unpaired": 0, "resets": 0, "model_errors": 0, "restarts_seen": 0,
+                         "clock_ahead": 0, "heartbeats": 0}
         self.last_gait_stamp = _NEVER
         self.last_com_stamp = _NEVER
         self._last_observed = _NEVER
 
     # -- inputs -----------------------------------------------------------------------------------------
     def on_gait(self, g: GaitSample, now: int) -> list[Decision]:
+        if self._watch_start is None:
+            self._watch_start = now
         out = self._check_time(g.stamp)
-        self.last_gait_stamp = max(self.last_gait_stamp, g.stamp)
+        if g.stamp - now <= self._skew:  # a stamp from the future is no sign of life
+            self.last_gait_stamp = max(self.last_gait_stamp, g.stamp)
+        if self._gait_session is not None and g.session != self._gait_session:
+            self._restart()
+        self._gait_session = g.session
         if g.observed:
             self._last_observed = max(self._last_observed, g.stamp)
         self._pending[g.stamp] = g
@@ -152,7 +187,13 @@ class FallRiskMonitor:
         return out
 
     def on_com(self, c: ComSample, now: int) -> list[Decision]:
-        self.last_com_stamp = max(self.last_com_stamp, c.stamp)
+        if self._watch_start is None:
+            self._watch_start = now
+        if c.stamp - now <= self._skew:
+            self.last_com_stamp = max(self.last_com_stamp, c.stamp)
+        if self._com_session is not None and c.session != self._com_session:
+            self._restart()
+        self._com_session = c.session
         g = self._pending.get(c.stamp)
         if g is None:
             if c.stamp > self._last_stamp:  # CoM came first: keep it for its gait frame
@@ -163,22 +204,29 @@ class FallRiskMonitor:
         return [self._decide(g, c, now)]
 
     def heartbeat(self, now: int) -> Decision | None:
-        """UNKNOWN when nothing was decided for ``max_input_age`` on the node clock."""
+        """UNKNOWN when nothing was decided for ``heartbeat_period`` on the node clock; call it often
+        (the node: four times per period), so the silence a controller sees stays near the period."""
         if self._watch_start is None or now < self._watch_start:  # first call, or the clock jumped back
-            self._watch_start = now  # inputs get max_input_age from here before they count as missing
-        if self._last_decided_clock is not None and now - self._last_decided_clock <= self._max_age:
+            self._watch_start = now
+            self._last_decided_clock = None
+        if self._last_decided_clock is not None and self._last_decided_clock > now:
+            self._last_decided_clock = now
+        last = self._watch_start if self._last_decided_clock is None else self._last_decided_clock
+        if now - last < self._hb:
             return None
+        gait_age = now - max(self.last_gait_stamp, self._watch_start)
+        com_age = now - max(self.last_com_stamp, self._watch_start)
         reasons = 0
-        if now - max(self.last_gait_stamp, self._watch_start) > self._max_age:
+        if gait_age >= self._hb:
             reasons |= REASON_LEGS_STALE
-        if now - max(self.last_com_stamp, self._watch_start) > self._max_age:
+        if com_age >= self._hb or not reasons:  # gait frames came but none could be paired with a CoM
             reasons |= REASON_COM_STALE
-        if not reasons:
-            return None
-        self._clear()
+        if gait_age > self._max_age or com_age > self._max_age:
+            self._clear()  # the inputs stopped: the window must not bridge the gap
         self._last_decided_clock = now
+        self.counters["heartbeats"] += 1
         stamp = max(self.last_gait_stamp, self.last_com_stamp)
-        return Decision(stamp if stamp != _NEVER else now, math.nan, UNKNOWN, reasons, 0)
+        return Decision(stamp if stamp != _NEVER else now, math.nan, UNKNOWN, reasons, self.predictor.frames)
 
     # -- internals --------------------------------------------------------------------------------------
     def _check_time(self, stamp: int) -> list[Decision]:
@@ -204,6 +252,11 @@ class FallRiskMonitor:
         self.predictor.reset()
         self._hyst.reset()
 
+    def _restart(self) -> None:
+        """An input node restarted (new session id): nothing before it may be used."""
+        self.counters["restarts_seen"] += 1
+        self._clear()
+
     def _emit(self, stamp, p, state, reasons, now) -> Decision:
         self._last_stamp = max(self._last_stamp, stamp)
         self._last_decided_clock = now
@@ -216,11 +269,14 @@ class FallRiskMonitor:
             self._pending.pop(s)
             self.counters["unpaired"] += 1
         reasons = 0
+        if g.stamp - now > self._skew or c.stamp - now > self._skew:
+            self.counters["clock_ahead"] += 1
+            reasons |= REASON_CLOCK_AHEAD
         if g.status == GAIT_LOST or now - g.stamp > self._max_age or g.stamp - self._last_observed > self._max_age:
             reasons |= REASON_LEGS_STALE
-        if c.status == COM_STALE_STATUS or now - c.stamp > self._max_age:
+        x = feature_vector(c.xy, g.left_xy, g.right_xy, g.phase, c.age)
+        if not np.all(np.isfinite(x[:2])):  # no CoM estimate at all (before the first detection)
             reasons |= REASON_COM_STALE
-        x = feature_vector(c.xy, g.left_xy, g.right_xy, g.phase)
         if reasons or not np.all(np.isfinite(x)):
             self._clear()
             return self._emit(g.stamp, math.nan, UNKNOWN, reasons or REASON_LEGS_STALE, now)
@@ -232,6 +288,12 @@ class FallRiskMonitor:
             self.counters["model_errors"] += 1
             self._clear()
             return self._emit(g.stamp, math.nan, UNKNOWN, REASON_MODEL_ERROR, now)
+        beyond = c.status == COM_STALE_STATUS or not c.age <= self.cfg.max_com_age
         if self.predictor.frames < self.cfg.warmup_frames:
-            return self._emit(g.stamp, p, UNKNOWN, REASON_WARMING_UP, now)
-        return self._emit(g.stamp, p, FALL_RISK if self._hyst.step(p) else SAFE, 0, now)
+            return self._emit(g.stamp, p, UNKNOWN, REASON_WARMING_UP | (REASON_COM_STALE if beyond else 0), now)
+        alarm = self._hyst.step(p)
+        if beyond:
+            if alarm and self.cfg.alarm_beyond_horizon:
+                return self._emit(g.stamp, p, FALL_RISK, 0, now)
+            return self._emit(g.stamp, p, UNKNOWN, REASON_COM_STALE, now)
+        return self._emit(g.stamp, p, FALL_RISK if alarm else SAFE, 0, now)

@@ -28,7 +28,16 @@ PARAMS: list[ParamSpec] = [
               minimum=0.01, maximum=10.0, unit="s"),
     ParamSpec("pair_timeout", 0.1, "a gait_state whose com_state has not come this much later (data time) is "
               "decided UNKNOWN | COM_STALE", minimum=0.001, maximum=5.0, unit="s"),
-    ParamSpec("heartbeat_period", 0.1, "period of the check that publishes UNKNOWN when the inputs stop",
+    ParamSpec("max_com_age", 1.0, "com_state whose time_since_measurement exceeds this is beyond the "
+              "prediction horizon: UNKNOWN | COM_STALE, the window kept (at most com_estimator's "
+              "prediction_horizon, and at most the CoM-age feature's cap of 1 s the model knows)", minimum=0.0,
+              maximum=1.0, unit="s"),
+    ParamSpec("alarm_beyond_horizon", False, "while the CoM is beyond the horizon, still publish FALL_RISK when "
+              "the window's alarm is on (never SAFE); off: UNKNOWN (docs/results.md, legs-only decision)"),
+    ParamSpec("max_clock_skew", 0.1, "input stamps ahead of the node clock by more than this are not trusted: "
+              "UNKNOWN | CLOCK_AHEAD", minimum=0.0, maximum=10.0, unit="s"),
+    ParamSpec("heartbeat_period", 0.1, "longest silence on fall_risk: when nothing was decided for this long, an "
+              "UNKNOWN heartbeat is published (checked four times per period; must be below deadline / 1.25)",
               minimum=0.01, maximum=10.0, unit="s"),
     ParamSpec("deadline", 0.2, "QoS deadline offered on fall_risk: a controller is told when it is missed",
               minimum=0.01, maximum=10.0, unit="s"),
@@ -39,11 +48,24 @@ PARAMS: list[ParamSpec] = [
 ]
 
 
-def monitor_config(values: dict) -> MonitorConfig:
-    if values["off_threshold"] > values["on_threshold"]:
-        from gaitstab_ros.params import ParameterError
+HEARTBEAT_CHECKS_PER_PERIOD = 4  # the node's heartbeat timer runs this many times per heartbeat_period
 
-        raise ParameterError("off_threshold must not exceed on_threshold")
-    return MonitorConfig(on_threshold=values["on_threshold"], off_threshold=values["off_threshold"],
-                         min_off_frames=values["min_off_frames"], warmup_frames=values["warmup_frames"],
-                         max_input_age=values["max_input_age"], pair_timeout=values["pair_timeout"])
+
+def monitor_config(values: dict) -> MonitorConfig:
+    """The monitor's configuration from validated parameters; cross-parameter checks raise ParameterError."""
+    from gaitstab_ros.params import ParameterError
+
+    cfg = MonitorConfig(on_threshold=values["on_threshold"], off_threshold=values["off_threshold"],
+                        min_off_frames=values["min_off_frames"], warmup_frames=values["warmup_frames"],
+                        max_input_age=values["max_input_age"], pair_timeout=values["pair_timeout"],
+                        max_com_age=values["max_com_age"], alarm_beyond_horizon=values["alarm_beyond_horizon"],
+                        max_clock_skew=values["max_clock_skew"], heartbeat_period=values["heartbeat_period"])
+    try:
+        cfg.check()
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
+    worst_silence = values["heartbeat_period"] * (1 + 1 / HEARTBEAT_CHECKS_PER_PERIOD)
+    if worst_silence >= values["deadline"]:
+        raise ParameterError(f"heartbeat_period {values['heartbeat_period']} s can leave {worst_silence:.3f} s of "
+                             f"silence, not inside deadline {values['deadline']} s: lower heartbeat_period")
+    return cfg

@@ -4,7 +4,10 @@ For each bag the same code the nodes run (``gaitstab_ros.legs.tracker.LegTracker
 ``gaitstab_ros.com.pipeline.ComPipeline``, configured from the same ``config/*.yaml``) processes the
 sensor messages in bag order, and every scan stamp gives one row: the estimated features
 [CoM x, y, left x, y, right x, y, phase] (as the paper: estimated inputs) with the ground-truth label,
-phase, CoM and feet of that stamp (labels from ground truth). Results are cached per bag as ``.npz``
+phase, CoM and feet of that stamp (labels from ground truth). A frame is *valid* (in the predictor's
+window) under the node's rules (``stability.alarm``): legs not LOST and seen by the laser within
+``max_input_age``, CoM initialised; it is *com_ok* (answered) when the CoM is within the estimator's
+prediction horizon. Results are cached per bag as ``.npz``
 next to the bag (keyed by the code's config) so experiments do not redo the tracking.
 """
 
@@ -26,11 +29,13 @@ from gaitstab_ros.legs.config import LegTrackerConfig
 from gaitstab_ros.legs.estimate import TrackStatus
 from gaitstab_ros.legs.tracker import LegTracker
 from gaitstab_ros.paths import config_dir
+from gaitstab_ros.stability.alarm import MonitorConfig
+from gaitstab_ros.stability.features import N_FEATURES, feature_vector
 from gaitstab_ros.stability.session_data import SessionData
 
 SCAN, KEYPOINTS, DEPTH, DEPTH_INFO = "/scan", "/body_keypoints", "/camera/depth/image_raw", "/camera/depth/camera_info"
 GT_GAIT, GT_COM, GT_MARGIN, GT_FEET = "/ground_truth/gait_state", "/ground_truth/com", "/ground_truth/margin", "/ground_truth/feet"
-CACHE_VERSION = 1
+CACHE_VERSION = 2  # 2: CoM age feature, frames in camera gaps kept (issue 14)
 
 
 def _yaw(q) -> float:
@@ -46,7 +51,7 @@ def _body_dims(manifest_entry: dict | None) -> tuple[float, float, float]:
 
 
 def build_session(bag: Path, leg_cfg: LegTrackerConfig, com_values: dict, manifest_entry: dict | None = None,
-                  seed: int = 0) -> SessionData:
+                  seed: int = 0, max_input_age: float = MonitorConfig().max_input_age) -> SessionData:
     """Run both estimators over one simulated bag; one row per scan that has ground truth."""
     tracker = LegTracker(leg_cfg, np.random.default_rng(seed))
     pipeline = com_config.build_pipeline(com_values)
@@ -89,13 +94,20 @@ def build_session(bag: Path, leg_cfg: LegTrackerConfig, com_values: dict, manife
     if not keys:
         raise ValueError(f"{bag}: no scan has ground truth ({', '.join((GT_GAIT, GT_COM, GT_MARGIN, GT_FEET))})")
     n = len(keys)
-    feats = np.full((n, 7), np.nan)
+    feats = np.full((n, N_FEATURES), np.nan)
     valid = np.zeros(n, bool)
+    com_ok = np.zeros(n, bool)
+    max_age_ns = int(round(max_input_age * 1e9))
+    last_seen = None
     for i, k in enumerate(keys):
         est, com = rows[k]
-        feats[i] = [com.x, com.y, est.left.position[0], est.left.position[1], est.right.position[0],
-                    est.right.position[1], int(est.phase)]
-        valid[i] = (est.status != TrackStatus.LOST and int(com.status) == 0 and np.all(np.isfinite(feats[i])))
+        if est.status != TrackStatus.LOST and (est.left.visible or est.right.visible):
+            last_seen = k
+        feats[i] = feature_vector((com.x, com.y), est.left.position, est.right.position, int(est.phase),
+                                  com.time_since_measurement)
+        legs_ok = est.status != TrackStatus.LOST and last_seen is not None and k - last_seen <= max_age_ns
+        valid[i] = legs_ok and bool(np.all(np.isfinite(feats[i])))
+        com_ok[i] = valid[i] and int(com.status) == 0
     g = [gt_gait[k] for k in keys]
     c = [gt_com[k] for k in keys]
     f = [gt_feet[k] for k in keys]
@@ -106,7 +118,7 @@ def build_session(bag: Path, leg_cfg: LegTrackerConfig, com_values: dict, manife
     foot_length, foot_width, com_height = _body_dims(manifest_entry)
     subj = manifest_entry["subject"] if manifest_entry else {"subject_id": bag.name, "profile": "unknown"}
     return SessionData(
-        subject=str(subj["subject_id"]), profile=str(subj["profile"]), stamps=stamps, features=feats, valid=valid,
+        subject=str(subj["subject_id"]), profile=str(subj["profile"]), stamps=stamps, features=feats, valid=valid, com_ok=com_ok,
         labels=np.array([int(round(gt_margin[k].point.y)) for k in keys], np.int64),
         gt_phase=np.array([int(m.phase) for m in g], np.int64), gt_com=gt_com_xy, gt_com_vel=vel,
         gt_legs=np.array([[m.left.x, m.left.y, m.right.x, m.right.y] for m in g], float),

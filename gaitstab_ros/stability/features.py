@@ -1,8 +1,11 @@
 """Per-frame features of the stability predictor and their standardisation (Chalvatzaki et al. 2019, III-C).
 
-p_t = [CoM x, CoM y, left x, left y, right x, right y, phase], positions in ``base_link`` [m], phase the
-GaitPhase integer (0..3) as the paper feeds it. Standardisation (zero mean, unit variance) uses statistics
-from the training subjects only and travels with the model.
+p_t = [CoM x, CoM y, left x, left y, right x, right y, phase, CoM age], positions in ``base_link`` [m], phase
+the GaitPhase integer (0..3) as the paper feeds it. Beyond the paper, the CoM age: the time since the CoM
+estimator last fused a camera detection [s], capped at ``COM_AGE_CAP``, so that the network knows when the
+CoM is a UKF prediction through a camera gap and how old it is (issue 14: frames in camera gaps are kept, not
+dropped). Standardisation (zero mean, unit variance) uses statistics from the training subjects only and
+travels with the model.
 """
 
 from __future__ import annotations
@@ -11,7 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-FEATURES: tuple[str, ...] = ("com_x", "com_y", "left_x", "left_y", "right_x", "right_y", "phase")
+FEATURES: tuple[str, ...] = ("com_x", "com_y", "left_x", "left_y", "right_x", "right_y", "phase", "com_age")
+COM_AGE_CAP = 1.0  # [s] older CoM predictions all look alike to the network (the UKF error keeps growing)
 N_FEATURES = len(FEATURES)
 
 
@@ -46,9 +50,16 @@ class Standardizer:
         return Standardizer(mean, std)
 
 
-def feature_vector(com_xy, left_xy, right_xy, phase: int) -> np.ndarray:
-    """One raw (unstandardised) feature row."""
-    return np.array([com_xy[0], com_xy[1], left_xy[0], left_xy[1], right_xy[0], right_xy[1], float(phase)])
+def capped_age(age) -> np.ndarray | float:
+    """The CoM-age feature [s]: ``min(age, COM_AGE_CAP)``; inf (no detection yet) and NaN give the cap."""
+    a = np.where(np.isfinite(age), np.minimum(np.maximum(age, 0.0), COM_AGE_CAP), COM_AGE_CAP)
+    return float(a) if np.ndim(a) == 0 else a
+
+
+def feature_vector(com_xy, left_xy, right_xy, phase: int, com_age: float) -> np.ndarray:
+    """One raw (unstandardised) feature row; ``com_age`` [s] since the CoM's last camera detection."""
+    return np.array([com_xy[0], com_xy[1], left_xy[0], left_xy[1], right_xy[0], right_xy[1], float(phase),
+                     capped_age(com_age)])
 
 
 IGNORE_LABEL = -100  # label of padded steps: the loss skips them (torch's CrossEntropyLoss ignore_index)

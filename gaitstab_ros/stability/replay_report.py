@@ -14,6 +14,7 @@ import numpy as np
 
 from gaitstab_ros.bag import read_topic
 from gaitstab_ros.stability.alarm import FALL_RISK, SAFE, UNKNOWN
+from gaitstab_ros.stability.decisions import EventCounts
 from gaitstab_ros.stability.margins import episodes
 from gaitstab_ros.stability.metrics import auc, episode_metrics, frame_metrics
 
@@ -73,6 +74,8 @@ def summarise(o: ReplayOutcome) -> dict:
         "auc_decided": auc(o.label[finite], o.prob[finite]) if finite.any() else float("nan"),
         "episodes": ev.to_dict(),
         "unsafe_recall": float(np.mean(unsafe[o.label == 1])) if (o.label == 1).any() else float("nan"),
+        # what a controller lives with: episodes alarmed, false alarms, nuisance stops, UNKNOWN in Safe walking
+        "events": EventCounts().add(o.label, np.where(o.state < 0, UNKNOWN, o.state), o.dt).summary(),
     }
 
 

@@ -58,12 +58,20 @@ def baselines_table(rows: dict[str, dict]) -> str:
             v = PAPER_TABLE_V.get(n, {}).get(key)
             paper.append("–" if v is None else f"{v:.2f}")
         lines.append("| " + " | ".join([label] + ours + paper) + " |")
-    ev = [("episode_recall", "Episode recall", _pct), ("mean_delay_s", "Alarm delay [s]", lambda v: f"{v:.2f}"),
-          ("false_alarms_per_min", "False alarms / min Safe", lambda v: f"{v:.2f}"), ("ece", "ECE", _pct)]
+    # event figures: what the node would publish, pooled over the folds (every episode counts once)
+    ev = [("episodes_alarmed", "Episodes alarmed", lambda v: f"{v:d}"), ("episode_recall", "Episode recall", _pct),
+          ("mean_delay_s", "Alarm delay [s]", lambda v: f"{v:.2f}"),
+          ("false_alarms_per_min", "False alarms / min Safe", lambda v: f"{v:.2f}"),
+          ("nuisance_stops_per_min", "Nuisance stops / min Safe", lambda v: f"{v:.2f}"),
+          ("unknown_share_of_safe", "UNKNOWN share of Safe frames", _pct), ("ece", "ECE", _pct)]
     for key, label, fmt in ev:
         vals = []
         for n in rows:
-            v = rows[n]["mean"].get(key)
+            src = rows[n]["mean"] if key == "ece" else rows[n].get("events", {})
+            v = src.get(key)
+            if key == "episodes_alarmed" and v is not None:
+                vals.append(f"{v} / {rows[n]['events']['episodes']}")
+                continue
             vals.append("–" if v is None or not np.isfinite(v) else fmt(v))
         lines.append("| " + " | ".join([label] + vals + ["–"] * len(rows)) + " |")
     return "\n".join(lines)

@@ -18,8 +18,9 @@ class SessionData:
     subject: str
     profile: str
     stamps: np.ndarray  # (n,) int64 [ns]
-    features: np.ndarray  # (n, 7) estimated [com x, com y, left x, left y, right x, right y, phase]
-    valid: np.ndarray  # (n,) bool: estimated inputs usable (legs not LOST, CoM finite and not STALE)
+    features: np.ndarray  # (n, 8) estimated [com x, com y, left x, left y, right x, right y, phase, com age]
+    valid: np.ndarray  # (n,) bool: in the predictor's window (legs tracked and seen, CoM initialised)
+    com_ok: np.ndarray  # (n,) bool: valid and the CoM within the estimator's prediction horizon (answered)
     labels: np.ndarray  # (n,) int64 ground truth (0 Safe, 1 Fall Risk)
     gt_phase: np.ndarray  # (n,) int64
     gt_com: np.ndarray  # (n, 2)

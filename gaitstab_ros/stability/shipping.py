@@ -1,7 +1,7 @@
 """Training the shipped model (``gaitstab train``): all subjects of the benchmark, the chosen architecture.
 
-Validation for model selection is the last 20 % of every subject's session (never used for fitting);
-normalisation and augmentation use the training part only. Writes the bundle, the checksums that
+Validation for model selection and for the alarm's threshold and hysteresis is the last 20 % of every
+subject's session (never used for fitting); normalisation and augmentation use the training part only. Writes the bundle, the checksums that
 ``gaitstab doctor`` verifies, and the model card.
 """
 
@@ -18,7 +18,8 @@ import numpy as np
 import torch
 
 from gaitstab_ros.stability.artifact import save_bundle
-from gaitstab_ros.stability.experiments import ARCHITECTURES, CHOSEN, ExperimentConfig, split_for_training, training_clips
+from gaitstab_ros.stability.experiments import (ARCHITECTURES, CHOSEN, ExperimentConfig, _predict_sessions,
+                                               reference_prior, split_for_training, training_clips, tune_alarm)
 from gaitstab_ros.stability.features import IGNORE_LABEL
 from gaitstab_ros.stability.session_data import SessionData
 from gaitstab_ros.stability.train import train_model
@@ -32,7 +33,12 @@ def train_shipped(sessions: list[SessionData], out: Path, cfg: ExperimentConfig,
     model_cfg = ARCHITECTURES[CHOSEN]
     xt, yt, xv, yv = training_clips(fold, cfg, cfg.window)
     t0 = time.monotonic()
-    res = train_model(model_cfg, xt, yt, xv, yv, cfg.train, progress=progress, desc="train shipped model")
+    res = train_model(model_cfg, xt, yt, xv, yv, cfg.train, progress=progress, desc="train shipped model",
+                      reference_prior=reference_prior(fold.train) if cfg.prior_correction else None)
+    alarm, val_events = cfg.monitor, None
+    if cfg.tune_alarm:
+        alarm, val_events = tune_alarm(fold.val, _predict_sessions(res.model, fold.standardizer, fold.val, cfg.window),
+                                       cfg.monitor)
     meta = {
         "name": MODEL_NAME,
         "architecture": CHOSEN,
@@ -40,8 +46,12 @@ def train_shipped(sessions: list[SessionData], out: Path, cfg: ExperimentConfig,
         "training": {**cfg.train.to_dict(), "window": cfg.window, "stride": cfg.stride,
                      "augment": asdict(cfg.augment), "thresholds": asdict(cfg.thresholds),
                      "train_clips": int(len(xt)), "val_clips": int(len(xv)), "best_epoch": res.best_epoch,
+                     "fall_risk_weight": res.fall_risk_weight, "logit_offset": res.logit_offset,
                      "history": res.history, "wall_s": round(time.monotonic() - t0, 1)},
         "subjects": sorted({s.subject for s in sessions}),
+        # chosen on the validation split: config/stability_predictor.yaml carries these values
+        "alarm": {"on_threshold": alarm.on_threshold, "off_threshold": alarm.off_threshold,
+                  "min_off_frames": alarm.min_off_frames, "validation_events": val_events},
         "train_label_share_fall_risk": float(np.mean(yt[yt != IGNORE_LABEL])) if len(yt) else None,
         "software": {"torch": torch.__version__, "python": platform.python_version()},
     }

@@ -1,7 +1,15 @@
 """Training of the stability networks as in the paper (Sec. V-A "Implementation").
 
 Adam (β1 = 0.9), learning rate 1e-3 divided by 10 after half of the epochs, weight decay 0.01, mini-batches
-of 256 clips, cross-entropy at every time step. Seeded and reproducible on a given machine (fixed thread
+of 256 clips, cross-entropy at every time step.
+
+Beyond the paper (issue 14): Fall Risk frames are rare (8 % of the benchmark), so the cross-entropy can weight
+the classes (``class_weight``: "balanced" weights Fall Risk by n_safe / n_fall_risk of the training clips,
+"sqrt" by its square root). Weights and augmentation both move the prior the network learns away from the
+real one; ``reference_prior`` (the Fall Risk share of the *unaugmented* training frames) undoes that after
+training: the log-odds shift between the prior seen in training (weighted) and the reference is added to
+the output layer's Fall Risk bias (prior correction, Saerens et al. 2002), so the published probability is
+for the real prior and nothing changes at inference. Seeded and reproducible on a given machine (fixed thread
 count, deterministic algorithms). Model selection keeps the epoch with the lowest loss on a validation
 split made from the *training* subjects only; the caller never passes the test subject here.
 """
@@ -29,6 +37,7 @@ class TrainConfig:
     weight_decay: float = 0.01
     seed: int = 0
     threads: int = 1  # fixed so that results do not depend on the machine's core count
+    class_weight: str = "none"  # none | balanced | sqrt (see the module docstring)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -39,24 +48,66 @@ class TrainResult:
     model: nn.Module
     history: list[dict] = field(default_factory=list)
     best_epoch: int = -1
+    fall_risk_weight: float = 1.0
+    logit_offset: float = 0.0  # added to the Fall Risk log-odds (prior correction); already in the weights
 
 
-def _loss_over(model: nn.Module, x: torch.Tensor, y: torch.Tensor, batch: int) -> float:
+CLASS_WEIGHTS = ("none", "balanced", "sqrt")
+
+
+def fall_risk_weight(y: np.ndarray, mode: str) -> float:
+    """Weight of the Fall Risk class in the cross-entropy (Safe: 1) for training labels ``y``."""
+    if mode not in CLASS_WEIGHTS:
+        raise ValueError(f"class_weight must be one of {CLASS_WEIGHTS}, got {mode!r}")
+    y = np.asarray(y).reshape(-1)
+    n1, n0 = int(np.sum(y == 1)), int(np.sum(y == 0))
+    if mode == "none" or n1 == 0 or n0 == 0:
+        return 1.0
+    w = n0 / n1
+    return float(np.sqrt(w) if mode == "sqrt" else w)
+
+
+def _logit(p: float) -> float:
+    p = min(max(p, 1e-6), 1 - 1e-6)
+    return float(np.log(p / (1 - p)))
+
+
+def prior_offset(y_train: np.ndarray, weight: float, reference_prior: float) -> float:
+    """Log-odds shift from the effective training prior (labels ``y_train`` with Fall Risk weighted by
+    ``weight``) to ``reference_prior``."""
+    y = np.asarray(y_train).reshape(-1)
+    n1, n0 = float(np.sum(y == 1)) * weight, float(np.sum(y == 0))
+    if n1 <= 0 or n0 <= 0:
+        return 0.0
+    return _logit(reference_prior) - _logit(n1 / (n0 + n1))
+
+
+def apply_logit_offset(model: nn.Module, offset: float) -> None:
+    """Add ``offset`` to the Fall Risk log-odds of ``model`` (its output layer's class-1 bias)."""
+    with torch.no_grad():
+        model.head.bias[1] += float(offset)
+
+
+def _loss_over(model: nn.Module, x: torch.Tensor, y: torch.Tensor, batch: int, w1: float = 1.0) -> float:
+    """Mean (class-weighted) cross-entropy over the non-padded steps."""
     model.eval()
-    total, n = 0.0, 0
-    ce = nn.CrossEntropyLoss(reduction="sum", ignore_index=IGNORE_LABEL)
+    total, n = 0.0, 0.0
+    ce = nn.CrossEntropyLoss(weight=torch.tensor([1.0, w1]), reduction="sum", ignore_index=IGNORE_LABEL)
     with torch.inference_mode():
         for i in range(0, len(x), batch):
             logits, _ = model(x[i:i + batch])
             total += float(ce(logits.reshape(-1, 2), y[i:i + batch].reshape(-1)))
-            n += int((y[i:i + batch] != IGNORE_LABEL).sum())
+            yb = y[i:i + batch]
+            n += float((yb == 0).sum()) + w1 * float((yb == 1).sum())
     return total / max(n, 1)
 
 
 def train_model(model_cfg: ModelConfig, x_train: np.ndarray, y_train: np.ndarray,
                 x_val: np.ndarray | None = None, y_val: np.ndarray | None = None,
-                cfg: TrainConfig = TrainConfig(), progress: bool = True, desc: str = "train") -> TrainResult:
-    """Train on standardised clips ``x`` (k, T, F) with labels ``y`` (k, T) ∈ {0, 1} (``IGNORE_LABEL``: padding)."""
+                cfg: TrainConfig = TrainConfig(), progress: bool = True, desc: str = "train",
+                reference_prior: float | None = None) -> TrainResult:
+    """Train on standardised clips ``x`` (k, T, F) with labels ``y`` (k, T) ∈ {0, 1} (``IGNORE_LABEL``: padding).
+    With ``reference_prior`` the trained model's prior is corrected to it (module docstring)."""
     if len(x_train) == 0:
         raise ValueError("no training clips")
     torch.set_num_threads(cfg.threads)
@@ -65,13 +116,15 @@ def train_model(model_cfg: ModelConfig, x_train: np.ndarray, y_train: np.ndarray
     model = build_model(model_cfg)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, betas=(cfg.beta1, 0.999), weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.StepLR(opt, step_size=max(cfg.epochs // 2, 1), gamma=0.1)
-    ce = nn.CrossEntropyLoss(ignore_index=IGNORE_LABEL)  # padded steps of short clips do not count
+    w1 = fall_risk_weight(y_train[y_train != IGNORE_LABEL], cfg.class_weight)
+    # padded steps of short clips do not count; with weights the loss is the weighted mean (torch's rule)
+    ce = nn.CrossEntropyLoss(weight=torch.tensor([1.0, w1]), ignore_index=IGNORE_LABEL)
     xt, yt = torch.from_numpy(np.ascontiguousarray(x_train, np.float32)), torch.from_numpy(
         np.ascontiguousarray(y_train, np.int64))
     have_val = x_val is not None and len(x_val) > 0
     if have_val:
         xv, yv = torch.from_numpy(np.asarray(x_val, np.float32)), torch.from_numpy(np.asarray(y_val, np.int64))
-    result = TrainResult(model)
+    result = TrainResult(model, fall_risk_weight=w1)
     best = (np.inf, None)
     bar = None
     if progress:
@@ -96,7 +149,7 @@ def train_model(model_cfg: ModelConfig, x_train: np.ndarray, y_train: np.ndarray
         sched.step()
         row = {"epoch": epoch, "train_loss": total / max(batches, 1), "lr": opt.param_groups[0]["lr"]}
         if have_val:
-            row["val_loss"] = _loss_over(model, xv, yv, 1024)
+            row["val_loss"] = _loss_over(model, xv, yv, 1024, w1)
             if row["val_loss"] < best[0]:
                 best = (row["val_loss"], copy.deepcopy(model.state_dict()))
                 result.best_epoch = epoch
@@ -110,6 +163,9 @@ def train_model(model_cfg: ModelConfig, x_train: np.ndarray, y_train: np.ndarray
         model.load_state_dict(best[1])
     else:
         result.best_epoch = cfg.epochs - 1
+    if reference_prior is not None:
+        result.logit_offset = prior_offset(y_train[y_train != IGNORE_LABEL], w1, reference_prior)
+        apply_logit_offset(model, result.logit_offset)
     model.eval()
     return result
 

@@ -55,3 +55,11 @@ def test_metric_floors(replayed):
     assert ev["detected"] / max(ev["episodes"], 1) >= doc["floors"]["episode_recall"]
     assert s["unsafe_recall"] >= doc["floors"]["unsafe_recall"]
     assert ev["false_alarms_per_min"] <= doc["ceilings"]["false_alarms_per_min"]
+
+
+def test_the_alarm_catches_the_episodes(replayed):
+    """Issue 14's target, not a regenerated number: at least 80 % of the Fall Risk episodes alarmed."""
+    bag, out, _ = replayed
+    e = rr.summarise(rr.load_outcome(bag, out))["events"]
+    assert e["episodes"] >= 3
+    assert e["episodes_alarmed"] >= 0.8 * e["episodes"], e

@@ -33,7 +33,7 @@ def _spd(P):
 @pytest.fixture(params=["paper", "ctrv"])
 def tracker(request):
     return ComTracker(UkfConfig(model=request.param, obs_sigma=(0.04, 0.04), position_noise=0.15,
-                                velocity_damping=1.0), TrackerConfig(stale_after=0.5))
+                                velocity_damping=1.0), TrackerConfig(prediction_horizon=0.5))
 
 
 # -- tracker -------------------------------------------------------------------------------------------------

@@ -76,7 +76,7 @@ def test_ground_truth_messages():
         probs = np.zeros(4, dtype=np.float32)
         probs[phase[i]] = 1.0
         msgs.append(T["gaitstab_msgs/msg/GaitState"](header=_header(ts, s, "base_link"), left=legs[0], right=legs[1],
-                                                     phase=int(phase[i]), phase_probabilities=probs, status=0))
+                                                     phase=int(phase[i]), phase_probabilities=probs, status=0, session_id=0))
     _check(enc, enc.encode_many(STAMPS, pos, vel, visible, phase), msgs)
 
     xyv = rng.normal(size=(3, 3))
@@ -84,7 +84,7 @@ def test_ground_truth_messages():
     _check(enc, enc.encode_many(STAMPS, xyv[:, 0], xyv[:, 1], xyv[:, 2]),
            [T["gaitstab_msgs/msg/CenterOfMass"](header=_header(ts, s, "base_link"), x=x, y=y, v=v, omega=0.0,
                                                 covariance=np.zeros(16), measured=True, time_since_measurement=0.0,
-                                                status=0) for s, (x, y, v) in zip(STAMPS, xyv)])
+                                                status=0, session_id=0) for s, (x, y, v) in zip(STAMPS, xyv)])
 
     P = T["geometry_msgs/msg/Point"]
     enc = cdr.PointStamped("base_link")

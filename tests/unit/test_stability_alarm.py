@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from gaitstab_ros.stability.alarm import (FALL_RISK, REASON_COM_STALE, REASON_LEGS_STALE, REASON_MODEL_ERROR,
+from gaitstab_ros.stability.alarm import (FALL_RISK, REASON_CLOCK_AHEAD, REASON_COM_STALE, REASON_LEGS_STALE, REASON_MODEL_ERROR,
                                           REASON_WARMING_UP, SAFE, UNKNOWN, ComSample, FallRiskMonitor,
                                           GaitSample, MonitorConfig)
 
@@ -34,7 +34,7 @@ class ScriptedPredictor:
         self.n = 0
 
     def step(self, x):
-        assert x.shape == (7,) and np.all(np.isfinite(x))
+        assert x.shape == (8,) and np.all(np.isfinite(x))
         p = self.probs[min(self.i, len(self.probs) - 1)]
         self.i += 1
         self.n += 1
@@ -47,8 +47,8 @@ def gait(t, status=0):
     return GaitSample(ns(t), (-0.5, 0.1), (-0.5, -0.1), 1, status)
 
 
-def com(t, status=0):
-    return ComSample(ns(t), (-0.45, 0.0), status)
+def com(t, status=0, age=0.0, session=0):
+    return ComSample(ns(t), (-0.45, 0.0), status, age, session)
 
 
 def run(monitor, n, t0=0.0, com_every=1, gait_status=0):
@@ -100,11 +100,17 @@ def test_stale_status_and_lost_legs_are_unknown():
     run(m, 20)
     d = m.on_gait(gait(0.6, status=2), now=ns(0.6)) + m.on_com(com(0.6), now=ns(0.6))
     assert d[-1].state == UNKNOWN and d[-1].reasons & REASON_LEGS_STALE
-    d = m.on_gait(gait(0.625), now=ns(0.625)) + m.on_com(com(0.625, status=1), now=ns(0.625))
-    assert d[-1].state == UNKNOWN and d[-1].reasons & REASON_COM_STALE
-    # after a bad frame the window restarts: warming up again
-    d = m.on_gait(gait(0.65), now=ns(0.65)) + m.on_com(com(0.65), now=ns(0.65))
+    # after lost legs the window restarts: warming up again
+    d = m.on_gait(gait(0.625), now=ns(0.625)) + m.on_com(com(0.625), now=ns(0.625))
     assert d[-1].reasons == REASON_WARMING_UP
+    run(m, 20, t0=0.65)
+    # a CoM beyond the prediction horizon is UNKNOWN but keeps the window (the CoM age is a feature)
+    n = m.predictor.frames
+    d = m.on_gait(gait(1.2), now=ns(1.2)) + m.on_com(com(1.2, status=1), now=ns(1.2))
+    assert d[-1].state == UNKNOWN and d[-1].reasons == REASON_COM_STALE and d[-1].frames_in_window == n + 1
+    assert np.isfinite(d[-1].probability)
+    d = m.on_gait(gait(1.225), now=ns(1.225)) + m.on_com(com(1.225), now=ns(1.225))
+    assert d[-1].state == SAFE
 
 
 def test_old_inputs_on_node_clock_are_stale():
@@ -112,16 +118,18 @@ def test_old_inputs_on_node_clock_are_stale():
     run(m, 20)
     late = 0.5 + 1.0
     d = m.on_gait(gait(0.5), now=ns(late)) + m.on_com(com(0.5), now=ns(late))
-    assert d[-1].state == UNKNOWN and d[-1].reasons & REASON_LEGS_STALE and d[-1].reasons & REASON_COM_STALE
+    assert d[-1].state == UNKNOWN and d[-1].reasons & REASON_LEGS_STALE
 
 
 def test_heartbeat_when_everything_stops():
     m = FallRiskMonitor(ScriptedPredictor([0.1] * 1000), CFG)
     run(m, 20)
-    assert m.heartbeat(now=ns(19 * DT + 0.1)) is None
-    hb = m.heartbeat(now=ns(19 * DT + 1.0))
+    assert m.heartbeat(now=ns(19 * DT + 0.05)) is None
+    hb = m.heartbeat(now=ns(19 * DT + 0.15))  # silent for more than heartbeat_period: said, window kept
+    assert hb.state == UNKNOWN and hb.reasons == REASON_LEGS_STALE | REASON_COM_STALE and hb.frames_in_window == 20
+    hb = m.heartbeat(now=ns(19 * DT + 1.0))  # older than max_input_age: the window is cleared too
     assert hb.state == UNKNOWN and hb.reasons == REASON_LEGS_STALE | REASON_COM_STALE
-    assert math.isnan(hb.probability)
+    assert math.isnan(hb.probability) and hb.frames_in_window == 0
 
 
 def test_model_error_is_unknown():
@@ -162,3 +170,83 @@ def test_blind_laser_turns_unknown_even_if_the_tracker_coasts():
     limit = int(CFG.max_input_age / DT) + 1
     assert all(d.state == SAFE for d in out[: limit - 1])
     assert all(d.state == UNKNOWN and d.reasons & REASON_LEGS_STALE for d in out[limit:])
+
+
+def test_com_gap_within_the_horizon_neither_clears_nor_warms_up():
+    m = FallRiskMonitor(ScriptedPredictor([0.1] * 1000), CFG)
+    run(m, 20)
+    out = []
+    for k in range(20, 36):  # 0.4 s without a camera detection: the UKF predicts (status OK, age grows)
+        t = k * DT
+        out += m.on_gait(gait(t), now=ns(t)) + m.on_com(com(t, age=(k - 19) * DT), now=ns(t))
+    assert all(d.state == SAFE and d.reasons == 0 for d in out)
+    assert out[-1].frames_in_window == 36
+
+
+def test_com_beyond_the_horizon_is_unknown_or_an_alarm_never_safe():
+    for beyond_alarm in (False, True):
+        cfg = MonitorConfig(**{**CFG.__dict__, "max_com_age": 0.3, "alarm_beyond_horizon": beyond_alarm})
+        m = FallRiskMonitor(ScriptedPredictor([0.1] * 20 + [0.1] * 5 + [0.9] * 5), cfg)
+        run(m, 20)
+        out = []
+        for k in range(20, 30):
+            t = k * DT
+            out += m.on_gait(gait(t), now=ns(t)) + m.on_com(com(t, age=0.5), now=ns(t))
+        assert all(d.state == UNKNOWN and d.reasons == REASON_COM_STALE for d in out[:5])
+        assert all(d.state == (FALL_RISK if beyond_alarm else UNKNOWN) for d in out[5:])
+        assert all(d.state != SAFE for d in out)
+
+
+def test_stamps_ahead_of_the_clock_are_unknown_and_do_not_hold_off_the_heartbeat():
+    m = FallRiskMonitor(ScriptedPredictor([0.1] * 1000), CFG)
+    run(m, 20)
+    now0 = ns(19 * DT)
+    out = []
+    for k in range(30):  # a sender whose clock is 5 s ahead keeps publishing
+        t = 19 * DT + 5.0 + k * DT
+        now = now0 + ns(k * DT)
+        out += m.on_gait(gait(t), now=now) + m.on_com(com(t), now=now)
+    assert out and all(d.state == UNKNOWN and d.reasons & REASON_CLOCK_AHEAD for d in out)
+    assert m.counters["clock_ahead"] == 30
+    # the in-time inputs stopped at now0: the heartbeat says so (future stamps are no sign of life)
+    hb = m.heartbeat(now=now0 + ns(29 * DT) + ns(CFG.heartbeat_period))
+    assert hb is not None and hb.state == UNKNOWN and hb.reasons & REASON_LEGS_STALE
+
+
+def test_a_restarted_input_node_clears_the_window():
+    for side in ("gait", "com"):
+        m = FallRiskMonitor(ScriptedPredictor([0.1] * 1000), CFG)
+        out = []
+        for k in range(40):
+            t = k * DT
+            session = 7 if k < 20 else 8  # the node restarted at frame 20 with a new session id
+            g = GaitSample(ns(t), (-0.5, 0.1), (-0.5, -0.1), 1, 0, True, session if side == "gait" else 1)
+            c = com(t, session=session if side == "com" else 1)
+            out += m.on_gait(g, now=ns(t)) + m.on_com(c, now=ns(t))
+        assert out[19].state == SAFE
+        assert all(d.reasons == REASON_WARMING_UP for d in out[20:29]) and out[29].state == SAFE
+        assert m.counters["restarts_seen"] == 1
+
+
+def test_heartbeat_keeps_every_silence_inside_the_period():
+    cfg = MonitorConfig(**{**CFG.__dict__, "heartbeat_period": 0.1})
+    m = FallRiskMonitor(ScriptedPredictor([0.1] * 1000), cfg)
+    run(m, 20)
+    last_out = ns(19 * DT)
+    times = []
+    check = ns(0.1 / 4)
+    now = last_out
+    while now < last_out + ns(2.0):  # the node's timer: four checks per heartbeat period
+        now += check
+        hb = m.heartbeat(now)
+        if hb is not None:
+            times.append(now)
+    gaps = np.diff([last_out] + times) / NS
+    assert len(times) >= 15 and gaps.max() <= 0.1 + 0.1 / 4 + 1e-9
+    # a frame every 28 ms (the laser) never triggers it
+    m2 = FallRiskMonitor(ScriptedPredictor([0.1] * 1000), cfg)
+    for k in range(100):
+        t = k * 0.028
+        m2.on_gait(gait(t), now=ns(t))
+        m2.on_com(com(t), now=ns(t))
+        assert m2.heartbeat(ns(t + 0.02)) is None

@@ -1,6 +1,8 @@
 """Dataset builder and baselines on a short simulated session."""
 
 import numpy as np
+
+from gaitstab_ros.stability.features import COM_AGE_CAP, FEATURES, N_FEATURES
 import pytest
 
 from gaitstab_ros.sim.profiles import make_subject
@@ -25,9 +27,14 @@ def session(tmp_path_factory):
 
 def test_one_row_per_scan_with_estimates_and_truth(session):
     s = session
-    assert s.n > 350 and s.features.shape == (s.n, 7)
+    assert s.n > 350 and s.features.shape == (s.n, N_FEATURES)
     assert np.all(np.diff(s.stamps) > 0)
-    assert s.valid.mean() > 0.3  # a stumbling walker: the camera loses the torso often
+    assert s.valid.mean() > 0.8  # camera gaps stay in the window (the CoM age says how old the CoM is)
+    assert np.all(s.com_ok <= s.valid) and s.com_ok.mean() > 0.5
+    age = s.features[s.valid, FEATURES.index("com_age")]
+    assert np.all((age >= 0) & (age <= COM_AGE_CAP)) and age.max() > 0.05  # missed detections
+    # answered frames are those within the horizon
+    assert np.all(age[s.com_ok[s.valid]] <= 0.5 + 1e-9)
     v = s.valid
     # estimates are close to the truth where valid (loose: this checks the wiring, not the trackers)
     assert np.median(np.hypot(*(s.features[v, 2:4] - s.gt_legs[v, :2]).T)) < 0.1

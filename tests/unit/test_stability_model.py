@@ -132,7 +132,7 @@ def test_windowed_predictors_equal_the_model_on_windows(tmp_path, cfg, predictor
     save_bundle(tmp_path, "m", model, cfg, std, 20, {})
     bundle = load_bundle(tmp_path / "m.json")
     rng = np.random.default_rng(0)
-    seq = rng.normal(size=(75, N_FEATURES)) * 2
+    seq = rng.normal(size=(75, N_FEATURES)) * 4
     wp = predictor(bundle)
     online = np.array([wp.step(r) for r in seq[:50]])
     assert wp.frames == 20

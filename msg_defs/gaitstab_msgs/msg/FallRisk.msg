@@ -8,8 +8,9 @@ uint8 UNKNOWN=2           # the predictor cannot vouch for the user: treat as un
 # Reason bits, set while state is UNKNOWN (zero otherwise).
 uint32 REASON_WARMING_UP=1     # the window is not yet full
 uint32 REASON_LEGS_STALE=2     # gait_state missing, late or LOST
-uint32 REASON_COM_STALE=4      # com_state missing, late or STALE
+uint32 REASON_COM_STALE=4      # com_state missing, late, or beyond the prediction horizon (STALE)
 uint32 REASON_MODEL_ERROR=8    # inference failed or the model is not loaded
+uint32 REASON_CLOCK_AHEAD=16   # an input stamp is ahead of this node's clock by more than max_clock_skew
 
 std_msgs/Header header
 float32 probability       # probability of fall risk in [0, 1]; NaN when not computed

@@ -16,3 +16,5 @@ gaitstab_msgs/LegState right
 uint8 phase               # most probable gait phase (constants above)
 float32[4] phase_probabilities   # IMM mode probabilities, indexed by the phase constants; sum to 1
 uint8 status              # TRACKING, PARTIAL or LOST
+uint32 session_id         # drawn anew each time the leg tracker starts (never 0 from a node; 0: not known):
+                          # a change means the tracker restarted, and a consumer must not join data across it

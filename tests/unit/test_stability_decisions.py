@@ -1,0 +1,78 @@
+"""The offline emulation of the node (decisions.node_states) equals the real monitor frame by frame, and the
+event figures count what they say."""
+
+import numpy as np
+import pytest
+
+from gaitstab_ros.stability.alarm import (FALL_RISK, SAFE, UNKNOWN, ComSample, FallRiskMonitor, GaitSample,
+                                          MonitorConfig)
+from gaitstab_ros.stability.decisions import EventCounts, node_states
+
+DT = 0.028
+
+
+class IndexedPredictor:
+    """P(Fall Risk) of global frame i (the offline probabilities), with the window count of a real one."""
+
+    def __init__(self, probs):
+        self.probs, self.i, self.n = probs, 0, 0
+
+    @property
+    def frames(self):
+        return min(self.n, 100)
+
+    def reset(self):
+        self.n = 0
+
+    def step(self, x):
+        self.n += 1
+        return float(self.probs[self.i])
+
+
+@pytest.mark.parametrize("beyond", [False, True])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_node_states_equal_the_monitor(seed, beyond):
+    rng = np.random.default_rng(seed)
+    n = 1500
+    legs_ok = np.ones(n, bool)
+    for a in rng.integers(0, n, 6):  # legs lost now and then
+        legs_ok[a:a + rng.integers(1, 30)] = False
+    age = np.zeros(n)
+    for a in rng.integers(0, n, 15):  # camera gaps of up to 1.5 s
+        length = int(rng.integers(1, 55))
+        age[a:a + length] = np.arange(1, len(age[a:a + length]) + 1) * DT
+    probs = np.clip(np.convolve(rng.random(n), np.ones(15) / 15, "same") * 1.6 - 0.3, 0, 1)
+    cfg = MonitorConfig(on_threshold=0.55, off_threshold=0.4, min_off_frames=6, warmup_frames=40,
+                        max_com_age=0.5, alarm_beyond_horizon=beyond)
+    m = FallRiskMonitor(IndexedPredictor(probs), cfg)
+    got = []
+    for i in range(n):
+        t = int(round(i * DT * 1e9))
+        m.predictor.i = i
+        g = GaitSample(t, (-0.5, 0.1), (-0.5, -0.1), 1, 0 if legs_ok[i] else 2)
+        c = ComSample(t, (-0.4, 0.0), 0 if age[i] <= 0.5 else 1, float(age[i]))
+        d = m.on_gait(g, now=t) + m.on_com(c, now=t)
+        assert len(d) == 1
+        got.append(d[0].state)
+    # offline: the same frames; a valid run restarts the window where the legs came back
+    want = node_states(legs_ok, age <= 0.5, probs, cfg)
+    np.testing.assert_array_equal(np.array(got), want)
+    assert (want == FALL_RISK).any() and (want == SAFE).any() and (want == UNKNOWN).any()
+
+
+def test_event_counts():
+    y = np.zeros(400, int)
+    y[100:120] = 1  # one episode
+    y[300:310] = 1  # another, missed
+    st = np.full(400, SAFE)
+    st[:40] = UNKNOWN  # start-up warm-up: not a stop
+    st[105:130] = FALL_RISK  # alarm 5 frames after onset
+    st[200:210] = FALL_RISK  # false alarm
+    st[250:260] = UNKNOWN  # nuisance stop in Safe walking
+    ev = EventCounts().add(y, st, 0.02).summary()
+    assert ev["episodes"] == 2 and ev["episodes_alarmed"] == 1
+    assert ev["mean_delay_s"] == pytest.approx(0.1)
+    safe_min = 370 * 0.02 / 60
+    assert ev["false_alarms_per_min"] == pytest.approx(1 / safe_min)
+    assert ev["nuisance_stops_per_min"] == pytest.approx(2 / safe_min)  # the false alarm and the UNKNOWN stretch
+    assert ev["unknown_share_of_safe"] == pytest.approx(50 / 370)
