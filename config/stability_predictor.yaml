@@ -4,9 +4,9 @@
     model_file: stability_fc_lstm.json
     inference: windowed
     threads: 1
-    on_threshold: 0.5
-    off_threshold: 0.4
-    min_off_frames: 8
+    on_threshold: 0.7
+    off_threshold: 0.6
+    min_off_frames: 16
     warmup_frames: 40
     max_input_age: 0.25
     pair_timeout: 0.1

@@ -161,6 +161,11 @@ class Replayer:
             if not input_types:
                 raise ReplayError(f"{bag_path}: none of the contract's input topics "
                                   f"({', '.join(i.topic for i in self.contract.inputs)}) is in the bag")
+            stale = bag.stale_definitions(input_types)
+            if stale:  # raw CDR of another definition would not decode in the nodes: say so before starting
+                raise ReplayError(f"{bag_path}: {', '.join(stale)} recorded with another definition than this "
+                                  "gaitstab's msg_defs/ (an older release; e.g. GaitState and CenterOfMass gained "
+                                  "session_id): replay the sensor topics instead, or re-record")
             self.wait_for_graph(input_types)
             if on_ready is not None:
                 on_ready()

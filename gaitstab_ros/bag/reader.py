@@ -122,6 +122,28 @@ class BagReader:
             raise BagError(self.path, f"unknown message type {msgtype}: {_describe(exc)}", topic) from exc
         return text, fmt
 
+    def stale_definitions(self, topics: Iterable[str] | None = None) -> list[str]:
+        """Topics of ``topics`` (all if None) whose ``gaitstab_msgs`` type was recorded with another definition
+        than this project's ``msg_defs/`` (an older release): their raw CDR would not decode in today's nodes.
+        Each entry says which topic and type. ROS 1 bags are converted through today's types: not checked."""
+        if not self.reader.is2:
+            return []
+        wanted = None if topics is None else set(topics)
+        store = typestore()
+        out = []
+        for conn in self.reader.connections:
+            if (wanted is not None and conn.topic not in wanted) or not conn.msgtype.startswith("gaitstab_msgs/"):
+                continue
+            try:
+                theirs = self.reader.typestore.generate_msgdef(conn.msgtype, ros_version=2)[0]
+                ours = store.generate_msgdef(conn.msgtype, ros_version=2)[0]
+            except Exception as exc:
+                out.append(f"{conn.topic} ({conn.msgtype}: {_describe(exc)})")
+                continue
+            if theirs != ours:
+                out.append(f"{conn.topic} ({conn.msgtype})")
+        return sorted(set(out))
+
     # -- data ------------------------------------------------------------------------------------------
     def messages(self, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
         """Raw CDR messages of ``topics`` (all if None) in timestamp order."""

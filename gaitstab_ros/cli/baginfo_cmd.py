@@ -23,6 +23,10 @@ def run(args: argparse.Namespace) -> int:
                   f"{sum(t.count for t in topics.values())} messages")
             for t in sorted(topics.values(), key=lambda t: t.name):
                 print(f"  {t.name:<40} {t.msgtype:<40} {t.count:>8}")
+            stale = bag.stale_definitions()
+            if stale:
+                print(f"  note: {', '.join(stale)} recorded with another definition than this gaitstab's msg_defs/ "
+                      "(readable offline; not replayable into today's nodes)")
     except BagError as exc:
         raise CliError(str(exc)) from None
     return 0

@@ -93,6 +93,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"  episodes: {ev['detected']}/{ev['episodes']} detected, mean delay {ev['mean_delay_s']:.2f} s, "
           f"{ev['false_alarms']} false alarms ({ev['false_alarms_per_min']:.2f} per minute of Safe walking)")
     print(f"  Fall Risk frames reported unsafe (FALL_RISK or UNKNOWN): {summary['unsafe_recall'] * 100:.1f} %")
+    e = summary["events"]
+    print(f"  for the controller: {e['nuisance_stops_per_min']:.2f} nuisance stops (an UNKNOWN stretch or a false "
+          f"alarm starting in Safe walking) per Safe minute; UNKNOWN in {e['unknown_share_of_safe'] * 100:.1f} % of "
+          "the Safe frames")
     fig = out / "fall_risk.png"
     rr.figure(outcome, fig, title=f"{bag.name}: fall-risk probability and state against ground truth")
     (out / "summary.json").write_text(json.dumps({"replay": stats.to_dict("lockstep"), "metrics": summary},

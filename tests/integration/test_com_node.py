@@ -91,7 +91,7 @@ def test_one_com_state_per_gait_state_in_lockstep(ros_env, sim_bag, tmp_path):
     assert len(ok) > 0.5 * len(outs), "the node fused (almost) no camera data"
     for m in ok:
         assert math.isfinite(m.x) and -1.5 < m.x < 0.0 and abs(m.y) < 0.8
-        assert m.time_since_measurement <= 0.2 + 1e-9 and len(m.covariance) == 16
+        assert m.time_since_measurement <= 1.0 + 1e-9 and len(m.covariance) == 16  # the prediction horizon
     assert any(m.measured for m in ok) and not all(m.measured for m in outs)
 
 

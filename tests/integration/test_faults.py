@@ -108,6 +108,17 @@ def test_kill_nan_burst_and_wrong_type(ros_env, short_walk, tmp_path):
     reasons = np.array([m.reasons for _, m in fr])
     # during the gap the predictor says UNKNOWN because the legs are stale, not SAFE
     assert np.any((states == UNKNOWN) & (reasons & LEGS_STALE > 0))
+    # the respawned tracker says so in its messages (a new session_id), and no decision after it uses a
+    # window reaching back before the restart
+    order = sorted(gs)
+    sessions = [gs[k].session_id for k in order]
+    assert 0 not in sessions and len(set(sessions)) == 2 and sessions[0] != sessions[-1]
+    new = [k for k in order if gs[k].session_id == sessions[-1]]
+    since_restart = {k: i + 1 for i, k in enumerate(new)}
+    for _, m in fr:
+        k = (m.header.stamp.sec, m.header.stamp.nanosec)
+        if k in since_restart:
+            assert m.frames_in_window <= since_restart[k], (k, m)
     # NaN scans: the tracker reports LOST and the predictor never says SAFE on them
     with BagReader(short_walk) as b:
         scans = [from_scan for from_scan in b.decoded(["/scan"])]

@@ -49,7 +49,13 @@ class Harness:
         self.gait_pub = self.node.create_publisher(GaitState, "/gait_state", STATE_QOS)
         self.com_pub = self.node.create_publisher(CenterOfMass, "/com_state", STATE_QOS)
         self.received = []
-        self.sub = self.node.create_subscription(FallRisk, "/fall_risk", self.received.append, qos)
+        self.arrivals = []  # time.monotonic() of each fall_risk, in order
+
+        def on_fall_risk(m):
+            self.received.append(m)
+            self.arrivals.append(time.monotonic())
+
+        self.sub = self.node.create_subscription(FallRisk, "/fall_risk", on_fall_risk, qos)
         from visualization_msgs.msg import MarkerArray
 
         self.markers = []
@@ -69,9 +75,13 @@ class Harness:
         return (self.gait_pub.get_subscription_count() > 0 and self.com_pub.get_subscription_count() > 0
                 and self.sub.get_publisher_count() > 0)  # matched, not only discovered
 
-    def send(self, with_com=True):
-        stamp = self.node.get_clock().now().to_msg()
+    def send(self, with_com=True, ahead=0.0, session=1, com_age=0.0):
+        """One frame stamped now (+ ``ahead`` [s]); ``session``: the leg tracker's session_id."""
+        from rclpy.duration import Duration
+
+        stamp = (self.node.get_clock().now() + Duration(nanoseconds=int(ahead * 1e9))).to_msg()
         g = self.GaitState()
+        g.session_id = session
         g.header.stamp, g.header.frame_id = stamp, "base_link"
         g.left.x, g.left.y, g.right.x, g.right.y = -0.5, 0.1, -0.55, -0.1
         g.phase, g.status = 1, self.GaitState.TRACKING
@@ -81,6 +91,7 @@ class Harness:
             c = self.CenterOfMass()
             c.header.stamp, c.header.frame_id = stamp, "base_link"
             c.x, c.y, c.status = -0.45, 0.0, self.CenterOfMass.OK
+            c.time_since_measurement, c.session_id = com_age, 1
             self.com_pub.publish(c)
         self.ex.spin_once(timeout_sec=0.025)
         return stamp
@@ -155,6 +166,48 @@ def test_warmup_then_decision_then_unknown_when_com_stops(ros_env, tmp_path, p_f
         n1 = len(h.received)
         assert h.spin_until(lambda: any(m.reasons & FallRisk.REASON_LEGS_STALE for m in h.received[n1:]), 5)
         assert time.monotonic() - t_stop < 10
+    finally:
+        h.close()
+        _stop(node)
+
+
+def test_restart_clock_ahead_camera_gap_and_heartbeat_cadence(ros_env, tmp_path):
+    """Issue 14's safety holes over DDS: a new session_id restarts the warm-up; stamps 5 s ahead of the clock
+    are UNKNOWN | CLOCK_AHEAD (never SAFE); a CoM predicted through a camera gap within the horizon stays
+    SAFE; when the inputs stop the heartbeat comes every heartbeat_period, inside the 0.2 s deadline."""
+    from gaitstab_msgs.msg import FallRisk
+
+    node = _start(ros_env, _forced_bundle(tmp_path, 0.1))
+    h = Harness()
+    try:
+        assert h.spin_until(h.connected, 30), "node did not come up"
+        assert h.spin_until(lambda: (h.send(with_com=False) and False) or h.received, 15)
+        h.spin_until(lambda: False, 0.3)
+
+        def batch(n, **kw):
+            keys = {(s.sec, s.nanosec) for s in (h.send(**kw) for _ in range(n))}
+            assert h.spin_until(lambda: len([m for m in h.received if (m.header.stamp.sec, m.header.stamp.nanosec)
+                                             in keys]) >= n, 10)
+            return [m for m in h.received if (m.header.stamp.sec, m.header.stamp.nanosec) in keys]
+
+        got = batch(10)
+        assert got[-1].state == FallRisk.SAFE
+        got = batch(10, com_age=0.6)  # camera gap within the 1 s horizon: SAFE, the window kept
+        assert all(m.state == FallRisk.SAFE for m in got) and got[-1].frames_in_window > 10
+        got = batch(10, session=2)  # the leg tracker restarted
+        assert got[0].state == FallRisk.UNKNOWN and got[0].reasons == FallRisk.REASON_WARMING_UP
+        assert got[0].frames_in_window == 1 and got[-1].state == FallRisk.SAFE
+        got = batch(20, session=2, ahead=5.0)  # a sender whose clock is 5 s ahead
+        assert all(m.state == FallRisk.UNKNOWN and m.reasons & FallRisk.REASON_CLOCK_AHEAD for m in got)
+        # the inputs stop: heartbeats every heartbeat_period (0.1 s), never a silence near the deadline
+        t_stop = time.monotonic()
+        n0 = len(h.arrivals)
+        h.spin_until(lambda: False, 1.5)
+        beats = h.arrivals[n0:]
+        assert len(beats) >= 8, beats
+        assert all(m.state == FallRisk.UNKNOWN for m in h.received[n0:])
+        gaps = np.diff([t_stop] + beats)
+        assert np.median(gaps) < 0.14 and np.mean(gaps <= 0.2) >= 0.9, gaps
     finally:
         h.close()
         _stop(node)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from gaitstab_ros.stability import replay_report as rr
-from gaitstab_ros.stability.alarm import FALL_RISK, REASON_WARMING_UP, UNKNOWN
+from gaitstab_ros.stability.alarm import FALL_RISK, REASON_COM_STALE, REASON_WARMING_UP, UNKNOWN
 from gaitstab_ros.stability.config import PARAMS
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow, pytest.mark.timeout(900)]
@@ -43,8 +43,11 @@ def test_real_healthy_walk_through_the_graph(tmp_path, ros_env_module, name, hei
     o = rr.load_outcome(bags[0], out)
     assert np.all(o.state >= 0), "a frame got no fall_risk"
     assert not np.any(o.state == FALL_RISK), f"FALL_RISK at t = {o.t[o.state == FALL_RISK][:10]} s of healthy walking"
+    # UNKNOWN only at start-up: the first scans before the camera's first detection (no CoM yet: COM_STALE),
+    # then the window's warm-up (WARMING_UP)
     unknown = np.flatnonzero(o.state == UNKNOWN)
-    assert np.all(o.reasons[unknown] == REASON_WARMING_UP), \
-        f"UNKNOWN for other reasons: {sorted(set(o.reasons[unknown].tolist()))}"
-    assert len(unknown) == WARMUP - 1 and np.all(unknown == np.arange(WARMUP - 1)), \
-        "UNKNOWN only during the start-up warm-up"
+    assert np.all(unknown == np.arange(len(unknown))), f"UNKNOWN after start-up at t = {o.t[unknown][-5:]} s"
+    r = o.reasons[unknown]
+    first_warm = int(np.argmax(r == REASON_WARMING_UP))
+    assert np.all(r[:first_warm] == REASON_COM_STALE) and np.all(r[first_warm:] == REASON_WARMING_UP), r
+    assert first_warm <= 5 and len(r) - first_warm == WARMUP - 1, (first_warm, len(r))
