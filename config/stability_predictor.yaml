@@ -4,9 +4,12 @@
     model_file: stability_fc_lstm.json
     inference: windowed
     threads: 1
-    on_threshold: 0.7
-    off_threshold: 0.6
+    # the alarm: chosen by `gaitstab train` on the validation split (the last 20 % of every training session;
+    # models/stability_fc_lstm.json, "alarm"), never on test data
+    on_threshold: 0.25
+    off_threshold: 0.05
     min_off_frames: 16
+    min_on_frames: 1
     warmup_frames: 40
     max_input_age: 0.25
     pair_timeout: 0.1

@@ -30,6 +30,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--epochs", type=int, default=None, help="training epochs (default: the experiments' 40)")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--alarm-only", action="store_true",
+                   help="keep the trained weights in --out and only choose the alarm again on the same validation "
+                        "split (after a change to the tuning rule)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -65,10 +68,21 @@ def run(args: argparse.Namespace) -> int:
     cfg = replace(base, train=replace(base.train, epochs=epochs, threads=args.threads, seed=args.seed),
                   seed=args.seed)
     out = args.out or models_dir()
+    if args.alarm_only:
+        from gaitstab_ros.stability.shipping import retune_alarm
+
+        try:
+            a = retune_alarm(sessions, out, cfg)
+        except (ValueError, OSError) as exc:
+            raise CliError(str(exc)) from None
+        print(f"alarm chosen on validation: on {a['on_threshold']}, off {a['off_threshold']}, min_off_frames "
+              f"{a['min_off_frames']}, min_on_frames {a['min_on_frames']} (put them in config/stability_predictor.yaml)")
+        return 0
     res = train_shipped(sessions, out, cfg, data_info=info)
     a = res["alarm"]
     print(f"alarm chosen on validation: on {a['on_threshold']}, off {a['off_threshold']}, "
-          f"min_off_frames {a['min_off_frames']} (put them in config/stability_predictor.yaml)")
+          f"min_off_frames {a['min_off_frames']}, min_on_frames {a['min_on_frames']} (put them in "
+          "config/stability_predictor.yaml)")
     print(f"wrote {res['weights']} and {res['card']} (best epoch {res['training']['best_epoch']}, "
           f"{res['training']['train_clips']} training clips, {res['training']['wall_s']} s)")
     return 0

@@ -21,8 +21,8 @@ order of precedence (never SAFE on stale, missing or untimely input):
    published as FALL_RISK (never SAFE). A CoM gap within the horizon is an ordinary frame.
 6. Until ``warmup_frames`` frames are in the window: UNKNOWN | WARMING_UP (the probability is published).
 7. Inference failure: UNKNOWN | MODEL_ERROR, window cleared.
-8. Otherwise the hysteresis: FALL_RISK once p ≥ ``on_threshold``; back to SAFE only after
-   ``min_off_frames`` consecutive frames with p < ``off_threshold``.
+8. Otherwise the hysteresis: FALL_RISK once p ≥ ``on_threshold`` for ``min_on_frames`` consecutive frames;
+   back to SAFE only after ``min_off_frames`` consecutive frames with p < ``off_threshold``.
 9. Time going backwards (a stamp older than the last frame by more than ``pair_timeout``) resets all.
 
 ``heartbeat(now)`` gives an UNKNOWN decision whenever nothing was decided for ``heartbeat_period`` on the
@@ -82,6 +82,7 @@ class MonitorConfig:
     on_threshold: float = 0.5
     off_threshold: float = 0.4
     min_off_frames: int = 8
+    min_on_frames: int = 1  # consecutive frames at or above on_threshold before the alarm turns on
     warmup_frames: int = 40
     max_input_age: float = 0.25  # [s]
     pair_timeout: float = 0.1  # [s] of data time
@@ -99,20 +100,26 @@ class MonitorConfig:
 
 
 class Hysteresis:
-    """The alarm's on/off rule: on at p ≥ on_threshold; off after ``min_off_frames`` frames below
-    ``off_threshold`` in a row. Shared by the node's monitor and the offline event metrics."""
+    """The alarm's on/off rule: on after ``min_on_frames`` frames in a row at p ≥ on_threshold (a debounce:
+    one-frame spikes on real healthy walking turned an alarm on that the off-rule then held); off after
+    ``min_off_frames`` frames below ``off_threshold`` in a row. Shared by the node's monitor and the offline
+    event metrics."""
 
-    def __init__(self, on_threshold: float, off_threshold: float, min_off_frames: int):
-        self.on, self.off, self.min_off = on_threshold, off_threshold, min_off_frames
+    def __init__(self, on_threshold: float, off_threshold: float, min_off_frames: int, min_on_frames: int = 1):
+        self.on, self.off, self.min_off, self.min_on = on_threshold, off_threshold, min_off_frames, min_on_frames
         self.reset()
 
     def reset(self) -> None:
         self.alarm = False
         self._below = 0
+        self._above = 0
 
     def step(self, p: float) -> bool:
-        if p >= self.on:
+        self._above = self._above + 1 if p >= self.on else 0
+        if self._above >= self.min_on:
             self.alarm, self._below = True, 0
+        elif self.alarm and p >= self.on:
+            self._below = 0
         elif self.alarm:
             self._below = self._below + 1 if p < self.off else 0
             if self._below >= self.min_off:
@@ -122,7 +129,7 @@ class Hysteresis:
 
 def apply_hysteresis(probs, cfg: MonitorConfig) -> np.ndarray:
     """Alarm (0/1) per frame of one continuous probability sequence; NaN frames reset the rule."""
-    h = Hysteresis(cfg.on_threshold, cfg.off_threshold, cfg.min_off_frames)
+    h = Hysteresis(cfg.on_threshold, cfg.off_threshold, cfg.min_off_frames, cfg.min_on_frames)
     out = np.zeros(len(probs), np.int64)
     for i, p in enumerate(np.asarray(probs, float)):
         if not np.isfinite(p):
@@ -161,7 +168,7 @@ class FallRiskMonitor:
         self._last_stamp = _NEVER
         self._last_decided_clock = None
         self._watch_start = None
-        self._hyst = Hysteresis(cfg.on_threshold, cfg.off_threshold, cfg.min_off_frames)
+        self._hyst = Hysteresis(cfg.on_threshold, cfg.off_threshold, cfg.min_off_frames, cfg.min_on_frames)
         self.counters = {"frames": 0, "unpaired": 0, "resets": 0, "model_errors": 0, "restarts_seen": 0,
                          "clock_ahead": 0, "heartbeats": 0}
         self.last_gait_stamp = _NEVER

@@ -22,6 +22,8 @@ PARAMS: list[ParamSpec] = [
               minimum=0.0, maximum=1.0),
     ParamSpec("min_off_frames", 8, "consecutive frames below off_threshold before the alarm turns off",
               minimum=1, maximum=1000),
+    ParamSpec("min_on_frames", 1, "consecutive frames at or above on_threshold before the alarm turns on "
+              "(a debounce against one-frame spikes)", minimum=1, maximum=100),
     ParamSpec("warmup_frames", 40, "good consecutive frames in the window before SAFE/FALL_RISK is decided "
               "(UNKNOWN | WARMING_UP until then)", minimum=1, maximum=10000),
     ParamSpec("max_input_age", 0.25, "gait_state or com_state older than this on the node clock is stale",
@@ -56,7 +58,8 @@ def monitor_config(values: dict) -> MonitorConfig:
     from gaitstab_ros.params import ParameterError
 
     cfg = MonitorConfig(on_threshold=values["on_threshold"], off_threshold=values["off_threshold"],
-                        min_off_frames=values["min_off_frames"], warmup_frames=values["warmup_frames"],
+                        min_off_frames=values["min_off_frames"], min_on_frames=values["min_on_frames"],
+                        warmup_frames=values["warmup_frames"],
                         max_input_age=values["max_input_age"], pair_timeout=values["pair_timeout"],
                         max_com_age=values["max_com_age"], alarm_beyond_horizon=values["alarm_beyond_horizon"],
                         max_clock_skew=values["max_clock_skew"], heartbeat_period=values["heartbeat_period"])

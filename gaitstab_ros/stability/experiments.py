@@ -176,31 +176,41 @@ def _predict_sessions(model, std: Standardizer, sessions: list[SessionData], win
 
 AGE_BINS = ((0.0, 0.1), (0.1, 0.3), (0.3, 0.5), (0.5, 0.99), (0.99, 1.01))  # [s]; 1.0 = the feature's cap
 ALARM_GRID = {"on_threshold": tuple(np.round(np.arange(0.15, 0.91, 0.05), 2)), "off_gap": (0.0, 0.1, 0.2),
-              "min_off_frames": (4, 8, 16)}
+              "min_off_frames": (4, 8, 16), "min_on_frames": (1, 2, 3)}
 MAX_FALSE_ALARMS_PER_MIN = 1.0  # the tuning's constraint on the validation split (the issue's target)
 
 
 def tune_alarm(sessions: list[SessionData], probs: list[np.ndarray], base: MonitorConfig) -> tuple[MonitorConfig, dict]:
     """The alarm threshold and hysteresis for ``sessions`` (a validation split): the most episodes alarmed
-    with at most ``MAX_FALSE_ALARMS_PER_MIN`` false alarms per Safe minute, then the fewest false alarms and
-    nuisance stops; with no setting inside the limit, the fewest false alarms."""
-    best, best_key, best_ev = base, None, None
+    with at most ``MAX_FALSE_ALARMS_PER_MIN`` false alarms per Safe minute (as a count over the split's Safe
+    minutes, at least one: validation splits are short), then the fewest false alarms and
+    nuisance stops; with no setting inside the limit, the fewest false alarms. A validation split holds few
+    episodes, so many settings tie: of the tied ones the median threshold (the middle of the plateau, not
+    its edge), then the longest debounce and off-delay."""
+    scored = []
     for on in ALARM_GRID["on_threshold"]:
         for gap in ALARM_GRID["off_gap"]:
             off = round(max(on - gap, 0.0), 2)
-            for k in ALARM_GRID["min_off_frames"]:
-                cfg = replace(base, on_threshold=float(on), off_threshold=float(off), min_off_frames=int(k))
+            for k, j in ((k, j) for k in ALARM_GRID["min_off_frames"] for j in ALARM_GRID["min_on_frames"]):
+                cfg = replace(base, on_threshold=float(on), off_threshold=float(off), min_off_frames=int(k),
+                              min_on_frames=int(j))
                 ev = EventCounts()
                 for s, p in zip(sessions, probs):
                     ev.add(s.labels, node_states(s.valid, s.com_ok, p, cfg), s.dt)
                 e = ev.summary()
                 fa = e["false_alarms_per_min"] if np.isfinite(e["false_alarms_per_min"]) else 0.0
                 rec = e["episode_recall"] if np.isfinite(e["episode_recall"]) else 0.0
-                ok = fa <= MAX_FALSE_ALARMS_PER_MIN
-                key = (ok, rec if ok else -fa, -fa, -e["nuisance_stops_per_min"], on)
-                if best_key is None or key > best_key:
-                    best, best_key, best_ev = cfg, key, e
-    return best, best_ev
+                # the budget as a count: on a 45-s split "1 per minute" allows one false alarm, not none
+                ok = ev.false_alarms <= max(1, int(MAX_FALSE_ALARMS_PER_MIN * ev.safe_minutes))
+                key = (ok, rec if ok else -fa, -fa, -round(e["nuisance_stops_per_min"], 6))
+                scored.append((key, cfg, e))
+    best_key = max(k for k, _, _ in scored)
+    tied = [(c, e) for k, c, e in scored if k == best_key]
+    ons = sorted({c.on_threshold for c, _ in tied})
+    mid = ons[(len(ons) - 1) // 2]
+    cfg, e = max(((c, e) for c, e in tied if c.on_threshold == mid),
+                 key=lambda ce: (ce[0].min_on_frames, ce[0].min_off_frames, ce[0].on_threshold - ce[0].off_threshold))
+    return cfg, e
 
 
 def _score(sessions: list[SessionData], probs=None, preds=None, monitor: MonitorConfig = MonitorConfig()) -> dict:
@@ -257,7 +267,7 @@ def _score(sessions: list[SessionData], probs=None, preds=None, monitor: Monitor
         out["by_com_age"] = by_age
     out.update(ev.summary())
     out["alarm"] = {"on_threshold": monitor.on_threshold, "off_threshold": monitor.off_threshold,
-                    "min_off_frames": monitor.min_off_frames}
+                    "min_off_frames": monitor.min_off_frames, "min_on_frames": monitor.min_on_frames}
     out["coverage"] = float(np.mean(np.concatenate([s.com_ok for s in sessions])))
     out["frames"] = int(len(y))
     if prob is not None:

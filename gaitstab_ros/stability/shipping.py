@@ -51,13 +51,37 @@ def train_shipped(sessions: list[SessionData], out: Path, cfg: ExperimentConfig,
         "subjects": sorted({s.subject for s in sessions}),
         # chosen on the validation split: config/stability_predictor.yaml carries these values
         "alarm": {"on_threshold": alarm.on_threshold, "off_threshold": alarm.off_threshold,
-                  "min_off_frames": alarm.min_off_frames, "validation_events": val_events},
+                  "min_off_frames": alarm.min_off_frames, "min_on_frames": alarm.min_on_frames,
+                  "validation_events": val_events},
         "train_label_share_fall_risk": float(np.mean(yt[yt != IGNORE_LABEL])) if len(yt) else None,
         "software": {"torch": torch.__version__, "python": platform.python_version()},
     }
     weights, card = save_bundle(out, MODEL_NAME, res.model, model_cfg, fold.standardizer, cfg.window, meta)
     write_checksums(out)
     return {"weights": str(weights), "card": str(card), **meta}
+
+
+def retune_alarm(sessions: list[SessionData], out: Path, cfg: ExperimentConfig) -> dict:
+    """Choose the alarm again for the bundle in ``out`` (trained by :func:`train_shipped` on ``sessions``
+    with ``cfg``): the same validation split, today's tuning rule; the weights are untouched. Rewrites the
+    card's ``alarm`` entry and the checksums; returns it."""
+    from gaitstab_ros.stability.artifact import load_bundle
+
+    card = Path(out) / f"{MODEL_NAME}.json"
+    bundle = load_bundle(card)
+    fold = split_for_training(sessions, cfg, np.random.default_rng(cfg.seed))
+    if not np.allclose(fold.standardizer.mean, bundle.standardizer.mean) or not np.allclose(
+            fold.standardizer.std, bundle.standardizer.std):
+        raise ValueError(f"{card} was not trained on these sessions (normalisation differs): train it again")
+    alarm, val_events = tune_alarm(fold.val, _predict_sessions(bundle.model, fold.standardizer, fold.val, bundle.window),
+                                   cfg.monitor)
+    doc = json.loads(card.read_text())
+    doc["alarm"] = {"on_threshold": alarm.on_threshold, "off_threshold": alarm.off_threshold,
+                    "min_off_frames": alarm.min_off_frames, "min_on_frames": alarm.min_on_frames,
+                    "validation_events": val_events}
+    card.write_text(json.dumps(doc, indent=2, sort_keys=False) + "\n")
+    write_checksums(Path(out))
+    return doc["alarm"]
 
 
 def write_checksums(folder: Path) -> Path:

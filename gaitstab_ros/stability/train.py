@@ -149,7 +149,10 @@ def train_model(model_cfg: ModelConfig, x_train: np.ndarray, y_train: np.ndarray
         sched.step()
         row = {"epoch": epoch, "train_loss": total / max(batches, 1), "lr": opt.param_groups[0]["lr"]}
         if have_val:
-            row["val_loss"] = _loss_over(model, xv, yv, 1024, w1)
+            # selection on the plain (unweighted) loss: the validation split has the real prior. The weighted
+            # loss bottoms out within the first epochs (best epochs 5-8 of 40 in the LOSO folds, 17 Dec) as the
+            # weights push the Fall Risk logits up, long before the network has learnt the gait.
+            row["val_loss"] = _loss_over(model, xv, yv, 1024)
             if row["val_loss"] < best[0]:
                 best = (row["val_loss"], copy.deepcopy(model.state_dict()))
                 result.best_epoch = epoch

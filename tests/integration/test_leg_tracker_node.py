@@ -107,7 +107,10 @@ def test_one_gait_state_per_scan_reproducibly(ros_env, scan_bag, tmp_path):
         assert summary["timeouts"] == 0
         with BagReader(tmp_path / f"out{k}") as b:
             runs.append([(raw.timestamp, raw.data, msg) for raw, msg in b.decoded(["/gait_state"])])
-    assert [(t, d) for t, d, _ in runs[0]] == [(t, d) for t, d, _ in runs[1]]
+    # byte for byte the same, but for session_id (GaitState's last field, a uint32): drawn anew per start
+    assert [(t, d[:-4]) for t, d, _ in runs[0]] == [(t, d[:-4]) for t, d, _ in runs[1]]
+    ids = [{m.session_id for _, _, m in r} for r in runs]
+    assert all(len(i) == 1 and 0 not in i for i in ids) and ids[0] != ids[1]
     out = runs[0]
     assert [t for t, _, _ in out] == stamps  # one per scan, in order, with the scan's stamp
     for t, _, msg in out:

@@ -250,3 +250,11 @@ def test_heartbeat_keeps_every_silence_inside_the_period():
         m2.on_gait(gait(t), now=ns(t))
         m2.on_com(com(t), now=ns(t))
         assert m2.heartbeat(ns(t + 0.02)) is None
+
+
+def test_debounce_ignores_one_frame_spikes():
+    from gaitstab_ros.stability.alarm import Hysteresis
+
+    h = Hysteresis(0.5, 0.4, 3, min_on_frames=2)
+    assert [h.step(p) for p in [0.6, 0.1, 0.6, 0.6, 0.45, 0.3, 0.3, 0.3]] == [False, False, False, True, True,
+                                                                            True, True, False]
