@@ -8,7 +8,8 @@ correction, then the alarm tuned on validation, and the legs-only answer beyond 
 configuration, whose figures ``gaitstab experiments --table baselines`` reports (``events_untuned``,
 ``events``, ``events_alarm_beyond_horizon``); pass its JSON with ``--final`` to put all rows in one table.
 
-``heldout``: every method trained on the training cohorts (the shipped model's data: seeds 0, 100, 200)
+``heldout``: every method trained on the training cohorts (the shipped model's data: seeds 0, 100, 200 and
+the three healthy walkers at seed 400, made by ``gaitstab train``)
 with the shipped configuration, and scored on a cohort at a seed never used for anything (default 300).
 
 Usage:
@@ -136,7 +137,8 @@ def main() -> int:
     a.add_argument("--only", nargs="+", choices=list(ROWS), default=None, help="train only these rows")
     h = sub.add_parser("heldout")
     h.add_argument("--train-data", type=Path, nargs="+",
-                   default=[ROOT / "data" / "default", ROOT / "data" / "cohort-seed100", ROOT / "data" / "cohort-seed200"])
+                   default=[ROOT / "data" / "default", ROOT / "data" / "cohort-seed100", ROOT / "data" / "cohort-seed200",
+                            ROOT / "data" / "healthy-seed400"])
     h.add_argument("--test-data", type=Path, default=ROOT / "data" / "cohort-seed300")
     for p in (a, h):
         p.add_argument("--json", type=Path, default=None)

@@ -27,8 +27,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--threads", type=int, default=2, help="torch threads for training (default 2)")
 
 
-def ensure_dataset(path: Path, seed: int = 0, remake_stale: bool = False) -> None:
-    """Simulate the default five-subject cohort with ``seed`` into ``path`` unless a dataset is there.
+def ensure_dataset(path: Path, seed: int = 0, remake_stale: bool = False, profile: str | None = None,
+                   subjects: int = 3) -> None:
+    """Simulate the default five-subject cohort (or ``subjects`` walkers of ``profile``) with ``seed`` into
+    ``path`` unless a dataset is there.
 
     A dataset whose manifest names another simulator version (``simulator_sha256``) is stale: with
     ``remake_stale`` (the folders this project manages) it is simulated again, otherwise a warning says so.
@@ -57,8 +59,14 @@ def ensure_dataset(path: Path, seed: int = 0, remake_stale: bool = False) -> Non
               flush=True)
         shutil.rmtree(path)
     else:
-        print(f"no dataset at {path}: simulating the default benchmark (five subjects, seed {seed}) ...", flush=True)
-    default_dataset(path, seed=seed)
+        what = "the default benchmark (five subjects)" if profile is None else f"{subjects} {profile} walkers"
+        print(f"no dataset at {path}: simulating {what}, seed {seed} ...", flush=True)
+    if profile is None:
+        default_dataset(path, seed=seed)
+    else:
+        from gaitstab_ros.sim.dataset import DEFAULT_DURATION, random_subjects, simulate_dataset
+
+        simulate_dataset(random_subjects(subjects, [profile], seed), DEFAULT_DURATION, seed, path)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -13,6 +13,9 @@ from gaitstab_ros.paths import models_dir
 # model trained on so few varied by retraining more than the changes it was retrained for. The benchmark's
 # leave-one-subject-out experiments keep to data/default (seed 0), as the paper's protocol.
 DEFAULT_SEEDS = (0, 100, 200)
+# ... and healthy walkers (issue 14): the benchmark cohorts are all pathological, and a model that has never seen
+# healthy gait alarmed on real healthy walking (the shared motion-capture trials replayed through the graph)
+HEALTHY_SEED, HEALTHY_SUBJECTS = 400, 3
 
 
 def default_folder(seed: int) -> Path:
@@ -24,8 +27,8 @@ def default_folder(seed: int) -> Path:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data", type=Path, nargs="+", default=None,
                    help="simulated dataset folder(s) to train on (default: the default cohort at seeds "
-                        f"{', '.join(map(str, DEFAULT_SEEDS))}: data/default and data/cohort-seed<N>, "
-                        "simulated if missing)")
+                        f"{', '.join(map(str, DEFAULT_SEEDS))}: data/default and data/cohort-seed<N>, and three healthy "
+                        f"walkers at seed {HEALTHY_SEED}: data/healthy-seed{HEALTHY_SEED}; simulated if missing)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default: the project's models/)")
     p.add_argument("--epochs", type=int, default=None, help="training epochs (default: the experiments' 40)")
     p.add_argument("--threads", type=int, default=2)
@@ -49,6 +52,9 @@ def run(args: argparse.Namespace) -> int:
         folders = [default_folder(seed) for seed in DEFAULT_SEEDS]
         for seed, folder in zip(DEFAULT_SEEDS, folders):
             ensure_dataset(folder, seed, remake_stale=True)
+        healthy = default_folder(0).parent / f"healthy-seed{HEALTHY_SEED}"
+        ensure_dataset(healthy, HEALTHY_SEED, remake_stale=True, profile="healthy", subjects=HEALTHY_SUBJECTS)
+        folders.append(healthy)
     else:
         for folder in folders:
             if (folder / "manifest.json").is_file():

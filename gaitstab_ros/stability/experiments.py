@@ -190,7 +190,9 @@ def tune_alarm(sessions: list[SessionData], probs: list[np.ndarray], base: Monit
     scored = []
     for on in ALARM_GRID["on_threshold"]:
         for gap in ALARM_GRID["off_gap"]:
-            off = round(max(on - gap, 0.0), 2)
+            off = round(on - gap, 2)
+            if off <= 0.0:  # a rule that can never turn off is a latch, not an alarm
+                continue
             for k, j in ((k, j) for k in ALARM_GRID["min_off_frames"] for j in ALARM_GRID["min_on_frames"]):
                 cfg = replace(base, on_threshold=float(on), off_threshold=float(off), min_off_frames=int(k),
                               min_on_frames=int(j))

@@ -76,3 +76,24 @@ def test_event_counts():
     assert ev["false_alarms_per_min"] == pytest.approx(1 / safe_min)
     assert ev["nuisance_stops_per_min"] == pytest.approx(2 / safe_min)  # the false alarm and the UNKNOWN stretch
     assert ev["unknown_share_of_safe"] == pytest.approx(50 / 370)
+
+
+def test_tuned_alarm_always_turns_off_again():
+    """The validation tuning never picks a latch (an off-threshold of 0 would hold an alarm for ever and
+    count every later episode as caught)."""
+    from gaitstab_ros.stability.experiments import ALARM_GRID, tune_alarm
+    from gaitstab_ros.stability.session_data import SessionData
+
+    rng = np.random.default_rng(0)
+    n = 3000
+    y = np.zeros(n, int)
+    for a in range(200, n, 400):
+        y[a:a + 5] = 1
+    z = np.zeros
+    s = SessionData(subject="S", profile="p", stamps=(np.arange(n) * DT * 1e9).astype(np.int64),
+                    features=z((n, 8)), valid=np.ones(n, bool), com_ok=np.ones(n, bool), labels=y,
+                    gt_phase=z(n, int), gt_com=z((n, 2)), gt_com_vel=z((n, 2)), gt_legs=z((n, 4)), gt_feet=z((n, 4)),
+                    gt_heading=z((n, 2)), gt_margin=z(n), foot_length=0.25, foot_width=0.1, com_height=0.9)
+    p = np.clip(0.02 + 0.2 * y + 0.05 * rng.random(n), 0, 1)  # weak evidence: the lowest thresholds win
+    cfg, _ = tune_alarm([s], [p], MonitorConfig())
+    assert cfg.off_threshold > 0 and cfg.on_threshold >= min(ALARM_GRID["on_threshold"])
