@@ -38,6 +38,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "split (after a change to the tuning rule)")
 
 
+def _print_alarm(a: dict) -> None:
+    print(f"alarm chosen on validation: on {a['on_threshold']}, off {a['off_threshold']}, min_off_frames "
+          f"{a['min_off_frames']}, min_on_frames {a['min_on_frames']} (put them in config/stability_predictor.yaml)")
+
+
 def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
@@ -81,14 +86,10 @@ def run(args: argparse.Namespace) -> int:
             a = retune_alarm(sessions, out, cfg)
         except (ValueError, OSError) as exc:
             raise CliError(str(exc)) from None
-        print(f"alarm chosen on validation: on {a['on_threshold']}, off {a['off_threshold']}, min_off_frames "
-              f"{a['min_off_frames']}, min_on_frames {a['min_on_frames']} (put them in config/stability_predictor.yaml)")
+        _print_alarm(a)
         return 0
     res = train_shipped(sessions, out, cfg, data_info=info)
-    a = res["alarm"]
-    print(f"alarm chosen on validation: on {a['on_threshold']}, off {a['off_threshold']}, "
-          f"min_off_frames {a['min_off_frames']}, min_on_frames {a['min_on_frames']} (put them in "
-          "config/stability_predictor.yaml)")
+    _print_alarm(res["alarm"])
     print(f"wrote {res['weights']} and {res['card']} (best epoch {res['training']['best_epoch']}, "
           f"{res['training']['train_clips']} training clips, {res['training']['wall_s']} s)")
     return 0

@@ -127,18 +127,6 @@ class Hysteresis:
         return self.alarm
 
 
-def apply_hysteresis(probs, cfg: MonitorConfig) -> np.ndarray:
-    """Alarm (0/1) per frame of one continuous probability sequence; NaN frames reset the rule."""
-    h = Hysteresis(cfg.on_threshold, cfg.off_threshold, cfg.min_off_frames, cfg.min_on_frames)
-    out = np.zeros(len(probs), np.int64)
-    for i, p in enumerate(np.asarray(probs, float)):
-        if not np.isfinite(p):
-            h.reset()
-            continue
-        out[i] = h.step(p)
-    return out
-
-
 class Predictor(Protocol):
     frames: int
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaitstab_ros.stability.alarm import FALL_RISK, SAFE, UNKNOWN, Hysteresis, MonitorConfig
-from gaitstab_ros.stability.metrics import episodes
+from gaitstab_ros.stability.margins import episodes
 from gaitstab_ros.stability.session_data import valid_runs
 
 

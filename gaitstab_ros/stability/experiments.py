@@ -113,8 +113,6 @@ AGE = FEATURES.index("com_age")
 
 def variant(s: SessionData, cfg: ExperimentConfig) -> SessionData:
     """A session as an ablation variant sees it (unchanged under the default configuration)."""
-    from dataclasses import replace as _replace
-
     feats, valid = s.features.copy(), s.valid.copy()
     # answered: the CoM within the monitor's horizon (the estimator's status horizon is at least as long)
     com_ok = s.com_ok & (feats[:, AGE] <= cfg.monitor.max_com_age)
@@ -123,7 +121,7 @@ def variant(s: SessionData, cfg: ExperimentConfig) -> SessionData:
         com_ok &= valid
     if not cfg.use_age:
         feats[:, AGE] = 0.0
-    return _replace(s, features=feats, valid=valid, com_ok=com_ok)
+    return replace(s, features=feats, valid=valid, com_ok=com_ok)
 
 
 def make_folds(sessions: list[SessionData], cfg: ExperimentConfig) -> list[Fold]:

@@ -50,15 +50,20 @@ def train_shipped(sessions: list[SessionData], out: Path, cfg: ExperimentConfig,
                      "history": res.history, "wall_s": round(time.monotonic() - t0, 1)},
         "subjects": sorted({s.subject for s in sessions}),
         # chosen on the validation split: config/stability_predictor.yaml carries these values
-        "alarm": {"on_threshold": alarm.on_threshold, "off_threshold": alarm.off_threshold,
-                  "min_off_frames": alarm.min_off_frames, "min_on_frames": alarm.min_on_frames,
-                  "validation_events": val_events},
+        "alarm": _alarm_entry(alarm, val_events),
         "train_label_share_fall_risk": float(np.mean(yt[yt != IGNORE_LABEL])) if len(yt) else None,
         "software": {"torch": torch.__version__, "python": platform.python_version()},
     }
     weights, card = save_bundle(out, MODEL_NAME, res.model, model_cfg, fold.standardizer, cfg.window, meta)
     write_checksums(out)
     return {"weights": str(weights), "card": str(card), **meta}
+
+
+def _alarm_entry(alarm, val_events: dict | None) -> dict:
+    """The card's ``alarm``: the settings chosen on validation and what they gave there."""
+    return {"on_threshold": alarm.on_threshold, "off_threshold": alarm.off_threshold,
+            "min_off_frames": alarm.min_off_frames, "min_on_frames": alarm.min_on_frames,
+            "validation_events": val_events}
 
 
 def retune_alarm(sessions: list[SessionData], out: Path, cfg: ExperimentConfig) -> dict:
@@ -76,9 +81,7 @@ def retune_alarm(sessions: list[SessionData], out: Path, cfg: ExperimentConfig) 
     alarm, val_events = tune_alarm(fold.val, _predict_sessions(bundle.model, fold.standardizer, fold.val, bundle.window),
                                    cfg.monitor)
     doc = json.loads(card.read_text())
-    doc["alarm"] = {"on_threshold": alarm.on_threshold, "off_threshold": alarm.off_threshold,
-                    "min_off_frames": alarm.min_off_frames, "min_on_frames": alarm.min_on_frames,
-                    "validation_events": val_events}
+    doc["alarm"] = _alarm_entry(alarm, val_events)
     card.write_text(json.dumps(doc, indent=2, sort_keys=False) + "\n")
     write_checksums(Path(out))
     return doc["alarm"]
