@@ -59,6 +59,10 @@ def run(args: argparse.Namespace) -> int:
         contract = load_contract(args.contract or config_dir() / "replay.yaml")
     except (GraphError, ContractError) as exc:
         raise CliError(str(exc)) from None
+    from gaitstab_ros.launch.domain import claim_domain
+
+    domain, chosen = claim_domain()  # before rclpy starts: the graph and the replayer share it
+    print(f"DDS domain {domain} ({'free on this host' if chosen else 'ROS_DOMAIN_ID'})", flush=True)
     from gaitstab_nodes.replay import Replayer, ReplayError
 
     out_bag = out / "output"

@@ -48,6 +48,10 @@ def run(args: argparse.Namespace) -> int:
                 graph = dataclasses.replace(load_graph(args.graph), use_sim_time=True)
             except GraphError as exc:
                 raise CliError(str(exc)) from None
+            from gaitstab_ros.launch.domain import claim_domain
+
+            domain, chosen = claim_domain()  # rclpy reads it when the replayer starts, below
+            print(f"DDS domain {domain} ({'free on this host' if chosen else 'ROS_DOMAIN_ID'})", flush=True)
             supervisor = Supervisor(graph, env=dict(os.environ))
             supervisor.start()
         with Replayer(contract) as replayer:
