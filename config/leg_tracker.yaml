@@ -110,13 +110,35 @@
     visible_threshold: 0.5
     # a leg undetected this long takes an unclaimed detection next to the other leg (on its own side) and restarts there [s] (0..60)
     reacquire_after: 0.0
-    # a leg not detected for longer than this is lost (both tracks restart) [s] (0..60)
+    # both legs not detected for longer than this: the track is lost (LOST, restart) [s] (0..60)
     max_coast_time: 0.8
-    # a leg whose position std exceeds this is lost [m] (0.01..10)
+    # one leg not detected for longer than this while the other is: the track is lost; until then it holds on the visible leg (PARTIAL, the hidden leg predicted by the phase model and kept within max_leg_separation of the visible one) [s] (0..60)
+    max_one_leg_time: 2.0
+    # start a track from a single leg candidate in the start region when no leg pair is seen (PARTIAL until the other leg appears; the hidden leg placed beside it)
+    one_leg_start: true
+    # a coasting leg (the other not detected either) whose position std exceeds this is lost [m] (0.01..10)
     max_position_std: 0.25
+    # no track starts on a leg candidate where candidates have stood this long (furniture seen by a laser that does not move; 0: off, as on a rollator, whose laser moves with the user) [s] (0..3600)
+    static_after: 0.0
+    # where the user's legs are expected, x in base_link (behind the rollator, between the handles); tracks start on the leg pair nearest this point [m] (-20..20)
+    user_x: -0.75
+    # where the user's legs are expected, y in base_link [m] (-20..20)
+    user_y: 0.0
+    # tracks start only on legs within this distance of (user_x, user_y) [m] (0.01..50)
+    user_start_radius: 0.5
+    # the user's two legs are never farther apart than this across (y in base_link): a leg pair wider than this is not the user (a companion's leg beside the user's), so no track starts on it, and a track that becomes so wide with both legs seen restarts; set it to max_leg_separation where people walk in any direction (a room) [m] (0.02..5)
+    max_lateral_separation: 0.4
+    # a track whose legs' midpoint moves farther than this from (user_x, user_y) followed someone else: it is dropped (restart) [m] (0.01..50)
+    user_max_offset: 0.75
     # closer than this the two tracks have merged onto one leg (restart) [m] (0..1)
     min_leg_separation: 0.04
     # two detections farther apart than this are not one person's legs [m] (0.05..5)
     max_leg_separation: 0.8
     # a gap between scans longer than this restarts the tracks [s] (0.01..3600)
     max_time_gap: 1.0
+    # frame_id the scans must carry (the laser whose pose laser_x, laser_y, laser_yaw give); another one is counted and reported as a WARN on /diagnostics; empty: not checked
+    laser_frame: laser
+    # leg candidates seen outside the region of interest and none inside for this long: a WARN on /diagnostics (the ROI or the laser pose is probably wrong) [s] (0.1..3600)
+    roi_warn_after: 3.0
+    # period of the /diagnostics status (scans, invalid scans, frames, ROI, tracks) [s] (0.05..60)
+    diagnostics_period: 1.0

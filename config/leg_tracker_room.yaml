@@ -27,3 +27,16 @@
     max_leg_separation: 0.8
     max_coast_time: 1.0
     ignore_circles: []
+    # frame of the scans (checked, /diagnostics): demo_stationary's /scan is in `laser`; positive_1's /training_scan
+    # is in `right_laser` (run the node on it with -p laser_frame:=right_laser)
+    laser_frame: laser
+    # no handles here: a track may start on anyone in the room (the pair nearest the laser first) and follow
+    # them anywhere in it; people walk in any direction, so their legs may be a whole step apart in y
+    user_x: 0.0
+    user_y: 0.0
+    user_start_radius: 6.0
+    user_max_offset: 8.5
+    max_lateral_separation: 0.8
+    # the laser does not move: where leg candidates have stood for 5 s is furniture (no track starts there, and a
+    # track left at rest on it after its person walked on is dropped)
+    static_after: 5.0

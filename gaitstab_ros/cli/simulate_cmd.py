@@ -36,6 +36,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--height", type=float, default=None, metavar="H",
                         help="body height [m] for --from-mocap (needed for .mot/.sto; overrides a marker file's)")
     parser.add_argument("--no-camera", action="store_true", help="leave out the RGB-D topics (LRF and ground truth only)")
+    parser.add_argument("--scene", choices=("plain", "busy"), default="plain",
+                        help="busy: passers-by, people crossing behind the user, a companion beside the user and "
+                             "chairs and tables around the laser, with ground truth of who is who (default plain)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -45,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
                                           simulate_dataset)
     from gaitstab_ros.sim.session import SensorSetup
 
-    setup = SensorSetup(camera_enabled=not args.no_camera)
+    setup = SensorSetup(camera_enabled=not args.no_camera, scene=args.scene)
     if args.duration is not None and not args.duration > 1.0:
         raise CliError("--duration must be more than 1 second")
     if args.subjects is not None and args.subjects < 1:

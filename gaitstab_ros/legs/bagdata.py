@@ -20,6 +20,7 @@ from gaitstab_ros.types import LaserScanData
 
 SCAN_TOPIC = "/scan"
 TRUTH_TOPIC = "/ground_truth/gait_state"
+OTHERS_TOPICS = ("/ground_truth/people", "/ground_truth/furniture")  # the simulator's busy scene
 
 
 def scan_from_msg(msg: Any) -> LaserScanData:
@@ -59,10 +60,14 @@ def read_sim_bag(path: Path | str, scan_topic: str = SCAN_TOPIC, truth_topic: st
     truth: dict[int, Any] = {}
     frame = None
     tf: dict[str, tuple[str, float, float, float]] = {}
+    others: dict[str, dict[int, np.ndarray]] = {}
     with BagReader(path) as bag:
-        topics = [t for t in (scan_topic, truth_topic, "/tf_static") if t in bag.topics()]
+        topics = [t for t in (scan_topic, truth_topic, "/tf_static", *OTHERS_TOPICS) if t in bag.topics()]
         for raw, msg in bag.decoded(topics):
-            if raw.topic == scan_topic:
+            if raw.topic in OTHERS_TOPICS:
+                others.setdefault(raw.topic, {})[stamp_ns(msg.header.stamp)] = np.array(
+                    [[q.position.x, q.position.y] for q in msg.poses], float).reshape(-1, 2)
+            elif raw.topic == scan_topic:
                 s = scan_from_msg(msg)
                 scans[stamp_ns(msg.header.stamp)] = s
                 frame = s.frame_id
@@ -79,13 +84,27 @@ def read_sim_bag(path: Path | str, scan_topic: str = SCAN_TOPIC, truth_topic: st
                 right=np.array([[m.right.x, m.right.y] for m in g], float).reshape(-1, 2),
                 left_visible=np.array([bool(m.left.visible) for m in g]),
                 right_visible=np.array([bool(m.right.visible) for m in g]),
-                phase=np.array([int(m.phase) for m in g], int))
+                phase=np.array([int(m.phase) for m in g], int),
+                others=_others_per_frame(others, keys))
     pose = None
     if frame is not None and frame in tf and tf[frame][0] == "base_link":
         pose = tf[frame][1:]
     if pose is None:
         pose = _manifest_laser_pose(path)
     return SimRun(path, [scans[k] for k in keys], tr_, pose)
+
+
+def _others_per_frame(others: dict[str, dict[int, np.ndarray]], keys: list[int]) -> np.ndarray | None:
+    """Other objects' legs (T, K, 2) for the frames ``keys`` (all topics side by side), None if the bag has none."""
+    if not others:
+        return None
+    parts = []
+    for topic in OTHERS_TOPICS:
+        per = others.get(topic)
+        if per:
+            k = max(len(v) for v in per.values())
+            parts.append(np.stack([per.get(t, np.full((k, 2), np.nan)) for t in keys]).reshape(len(keys), k, 2))
+    return np.concatenate(parts, axis=1) if parts else None
 
 
 def _manifest_laser_pose(bag: Path) -> tuple[float, float, float] | None:

@@ -154,16 +154,48 @@ PARAMS: list[ParamSpec] = [
               "exceeds this", minimum=0.0, maximum=1.0),
     ParamSpec("reacquire_after", 0.0, "a leg undetected this long takes an unclaimed detection next to the other "
               "leg (on its own side) and restarts there", minimum=0.0, maximum=60.0, unit="s"),
-    ParamSpec("max_coast_time", 0.8, "a leg not detected for longer than this is lost (both tracks restart)",
-              minimum=0.0, maximum=60.0, unit="s"),
-    ParamSpec("max_position_std", 0.25, "a leg whose position std exceeds this is lost", minimum=0.01,
-              maximum=10.0, unit="m"),
+    ParamSpec("max_coast_time", 0.8, "both legs not detected for longer than this: the track is lost (LOST, "
+              "restart)", minimum=0.0, maximum=60.0, unit="s"),
+    ParamSpec("max_one_leg_time", 2.0, "one leg not detected for longer than this while the other is: the track "
+              "is lost; until then it holds on the visible leg (PARTIAL, the hidden leg predicted by the phase "
+              "model and kept within max_leg_separation of the visible one)", minimum=0.0, maximum=60.0,
+              unit="s"),
+    ParamSpec("one_leg_start", True, "start a track from a single leg candidate in the start region when no leg "
+              "pair is seen (PARTIAL until the other leg appears; the hidden leg placed beside it)"),
+    ParamSpec("max_position_std", 0.25, "a coasting leg (the other not detected either) whose position std "
+              "exceeds this is lost", minimum=0.01, maximum=10.0, unit="m"),
+    # --- user lock: the person at the handles, not passers-by ---------------------------------------------
+    ParamSpec("static_after", 0.0, "no track starts on a leg candidate where candidates have stood this long "
+              "(furniture seen by a laser that does not move; 0: off, as on a rollator, whose laser moves with "
+              "the user)", minimum=0.0, maximum=3600.0, unit="s"),
+    ParamSpec("user_x", -0.75, "where the user's legs are expected, x in base_link (behind the rollator, between "
+              "the handles); tracks start on the leg pair nearest this point", minimum=-20.0, maximum=20.0,
+              unit="m"),
+    ParamSpec("user_y", 0.0, "where the user's legs are expected, y in base_link", minimum=-20.0, maximum=20.0,
+              unit="m"),
+    ParamSpec("user_start_radius", 0.5, "tracks start only on legs within this distance of (user_x, user_y)",
+              minimum=0.01, maximum=50.0, unit="m"),
+    ParamSpec("max_lateral_separation", 0.4, "the user's two legs are never farther apart than this across "
+              "(y in base_link): a leg pair wider than this is not the user (a companion's leg beside the user's), "
+              "so no track starts on it, and a track that becomes so wide with both legs seen restarts; set it to "
+              "max_leg_separation where people walk in any direction (a room)", minimum=0.02, maximum=5.0,
+              unit="m"),
+    ParamSpec("user_max_offset", 0.75, "a track whose legs' midpoint moves farther than this from (user_x, "
+              "user_y) followed someone else: it is dropped (restart)", minimum=0.01, maximum=50.0, unit="m"),
     ParamSpec("min_leg_separation", 0.04, "closer than this the two tracks have merged onto one leg (restart)",
               minimum=0.0, maximum=1.0, unit="m"),
     ParamSpec("max_leg_separation", 0.8, "two detections farther apart than this are not one person's legs",
               minimum=0.05, maximum=5.0, unit="m"),
     ParamSpec("max_time_gap", 1.0, "a gap between scans longer than this restarts the tracks", minimum=0.01,
               maximum=3600.0, unit="s"),
+    # --- diagnostics (node) ----------------------------------------------------------------------------------
+    ParamSpec("laser_frame", "laser", "frame_id the scans must carry (the laser whose pose laser_x, laser_y, "
+              "laser_yaw give); another one is counted and reported as a WARN on /diagnostics; empty: not checked"),
+    ParamSpec("roi_warn_after", 3.0, "leg candidates seen outside the region of interest and none inside for this "
+              "long: a WARN on /diagnostics (the ROI or the laser pose is probably wrong)", minimum=0.1,
+              maximum=3600.0, unit="s"),
+    ParamSpec("diagnostics_period", 1.0, "period of the /diagnostics status (scans, invalid scans, frames, ROI, "
+              "tracks)", minimum=0.05, maximum=60.0, unit="s"),
 ]
 
 _BY_NAME = {p.name: p for p in PARAMS}
@@ -225,10 +257,21 @@ class LegTrackerConfig:
     visible_threshold: float
     reacquire_after: float
     max_coast_time: float
+    max_one_leg_time: float
+    one_leg_start: bool
     max_position_std: float
+    static_after: float
+    user_x: float
+    user_y: float
+    user_start_radius: float
+    user_max_offset: float
+    max_lateral_separation: float
     min_leg_separation: float
     max_leg_separation: float
     max_time_gap: float
+    laser_frame: str
+    roi_warn_after: float
+    diagnostics_period: float
 
     def __post_init__(self) -> None:
         if not (self.roi_x_min < self.roi_x_max and self.roi_y_min < self.roi_y_max):
@@ -244,6 +287,9 @@ class LegTrackerConfig:
             raise ParameterError(f"transition_matrix rows must sum to 1, got {np.round(rows, 6).tolist()}")
         if len(self.ignore_circles) % 3:
             raise ParameterError("ignore_circles must hold x, y, radius triples (a multiple of 3 numbers)")
+        if not self.user_start_radius <= self.user_max_offset:
+            raise ParameterError("user_start_radius must not exceed user_max_offset (a track started at the edge "
+                                 "of the start region would be dropped at once)")
         if not math.isclose(sum(self.initial_mode_probabilities), 1.0, abs_tol=1e-6):
             raise ParameterError("initial_mode_probabilities must sum to 1")
 

@@ -36,6 +36,7 @@ from gaitstab_ros.types import LaserScanData
 _WALL_RUN = 1.25  # a straight run longer than this many leg_width_max is a wall
 _CENTROID_DEPTH = math.pi / 4.0  # centroid of a half circle sampled uniformly across its width, in radii
 _MIN_WIDTHS = 20  # single-leg segments before their median width sets the centroid depth
+OUTSIDE_MAX_RANGE = 5.0  # [m] from the laser: farther leg-like segments outside the ROI are not counted
 
 
 @dataclass(frozen=True)
@@ -205,6 +206,45 @@ class LegDetector:
                 mer.append(np.array([True]))
         return Detections(stamp, np.concatenate(pos), np.concatenate(wid), np.concatenate(npt).astype(int),
                           np.concatenate(res), np.concatenate(mer), True, len(pts))
+
+    def count_outside_roi(self, scan: LaserScanData, max_range: float = OUTSIDE_MAX_RANGE) -> int:
+        """How many leg-like segments the scan holds outside the region of interest, within ``max_range`` [m]
+        of the laser (0 for an unusable scan). For diagnostics only (legs seen, but not where the ROI is); it
+        changes nothing the detector remembers.
+
+        Cheaper than :meth:`detect`: the cleaned returns outside the ROI (and outside ``ignore_circles``) are
+        segmented by ``jump_distance``, and a segment counts when it has ``min_points`` returns, a width of
+        ``leg_width_min..leg_width_max`` and a circle fit within ``max_fit_residual`` / ``max_leg_radius``
+        (no wall removal, no blob splitting). Run it only when the ROI holds no candidate.
+        """
+        r = usable_ranges(scan)
+        if r is None:
+            return 0
+        cfg = self.config
+        with np.errstate(invalid="ignore"):
+            lo = max(float(scan.range_min), 0.0) if math.isfinite(float(scan.range_min)) else 0.0
+            hi = min(float(scan.range_max), float(max_range))
+            ok = np.isfinite(r) & (r > lo) & (r > 0.0) & (r < hi)
+        if not ok.any():
+            return 0
+        rr, d = r[ok], self._beam_directions(scan)[ok]
+        x, y = d[:, 0] * rr + self._origin[0], d[:, 1] * rr + self._origin[1]
+        out = (x < cfg.roi_x_min) | (x > cfg.roi_x_max) | (y < cfg.roi_y_min) | (y > cfg.roi_y_max)
+        for cx, cy, rad in self._ignore:
+            out &= (x - cx) * (x - cx) + (y - cy) * (y - cy) > rad * rad
+        if not out.any():
+            return 0
+        pts = np.stack([x[out], y[out]], axis=1)
+        starts, counts = segment(pts, cfg.jump_distance)
+        widths = np.hypot(*(pts[starts + counts - 1] - pts[starts]).T)
+        sized = (counts >= cfg.min_points) & (widths >= cfg.leg_width_min) & (widths <= cfg.leg_width_max)
+        if not sized.any():
+            return 0  # the usual case (walls, clutter, nobody there): no circle fits needed
+        starts, counts = starts[sized], counts[sized]
+        first = np.cumsum(counts) - counts  # the leg-sized segments' points only, gathered for the fits
+        idx = np.repeat(starts - first, counts) + np.arange(int(counts.sum()))
+        _, radius, resid = fit_circles(pts[idx], first, counts)
+        return int(np.count_nonzero((resid <= cfg.max_fit_residual) & (radius <= cfg.max_leg_radius)))
 
     def _remove_walls(self, pts: np.ndarray, starts: np.ndarray, counts: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -90,6 +90,10 @@ def format_report(result: dict) -> str:
         ("frames LOST [%]", 100 * t["lost_fraction"], 100 * b["lost_fraction"], "{:.2f}"),
         ("track losses [1/min]", t["losses_per_min"], b["losses_per_min"], "{:.2f}"),
     ]
+    if "captured_fraction" in t:  # bags with other people and furniture (the simulator's busy scene)
+        rows += [("on another object, tracked frames [%]", 100 * t["captured_fraction"],
+                  100 * b["captured_fraction"], "{:.2f}"),
+                 ("capture episodes", t["capture_episodes"], b["capture_episodes"], "{:d}")]
     out = [f"{result['tracker']['runs']} bag(s), {t['frames']} scans, {t['duration_s']:.0f} s",
            f"{'metric':<38}{'IMM-PF + JPDA':>16}{'NN-KF + rule':>16}"]
     for name, a, c, fmt in rows:

@@ -73,14 +73,31 @@ class ImmPdaParticleFilter:
         self.c = self.mu.copy()  # predicted model probabilities of the last predict()
         self._c_state = self.state_mu.copy()  # predicted state probabilities, likewise
 
-    def reseed_leg(self, leg: int, position: np.ndarray, velocity: np.ndarray) -> None:
-        """Restart one leg's particles (all modes) around ``position`` [m] with mean ``velocity`` [m/s]."""
+    def reseed_leg(self, leg: int, position: np.ndarray, velocity: np.ndarray,
+                   position_std: float | None = None) -> None:
+        """Restart one leg's particles (all modes) around ``position`` [m] with mean ``velocity`` [m/s] and
+        position std ``position_std`` [m] (default ``init_position_std``)."""
         cfg = self.config
         shape = (N_MODES, self.n)
-        self.x[leg, ..., :2] = position + cfg.init_position_std * self.rng.standard_normal(shape + (2,))
+        std = cfg.init_position_std if position_std is None else position_std
+        self.x[leg, ..., :2] = position + std * self.rng.standard_normal(shape + (2,))
         self.x[leg, ..., 2:] = velocity + cfg.init_velocity_std * self.rng.standard_normal(shape + (2,))
         self.w[leg] = 1.0 / self.n
         self._moments = None
+
+    def tether(self, leg: int, anchor: np.ndarray, radius: float) -> None:
+        """Pull ``leg``'s particles farther than ``radius`` [m] from ``anchor`` (2,) [m] back onto that circle.
+
+        For a hidden leg while the other is seen: a person's legs are never farther apart than a stride, so the
+        prediction of the hidden one stays bounded however long it is unseen, instead of spreading until the
+        track is declared uncertain.
+        """
+        d = self.x[leg, ..., :2] - anchor
+        r = np.hypot(d[..., 0], d[..., 1])
+        far = r > radius
+        if far.any():
+            self.x[leg, ..., :2][far] = anchor + d[far] * (radius / r[far])[:, None]
+            self._moments = None
 
     # -- predict ---------------------------------------------------------------------------------------------
     def transition(self, dt: float) -> np.ndarray:
@@ -105,9 +122,11 @@ class ImmPdaParticleFilter:
         self._moments = None
 
     # -- update ----------------------------------------------------------------------------------------------
-    def update(self, z: np.ndarray, z_std: np.ndarray) -> np.ndarray:
+    def update(self, z: np.ndarray, z_std: np.ndarray, blind: np.ndarray | None = None) -> np.ndarray:
         """Weigh particles and modes with detections ``z`` (M, 2) [m] of std ``z_std`` (M,) [m].
 
+        ``blind`` (2,) bool: legs that may take no detection this scan (their gates are closed; a leg held
+        hidden while the other is seen, whose wide prediction must not capture the seen leg's detection).
         Returns the association probabilities per leg (2, M+1), mode-averaged (column 0: no detection).
         """
         cfg = self.config
@@ -127,6 +146,8 @@ class ImmPdaParticleFilter:
         g = g_lj.transpose(1, 0, 2)  # (4, 2, M), Monte Carlo
         g_gauss, m2 = self._gaussian_predictive(z, var)  # (4, 2, M), moment-matched: no sampling noise
         in_gate = m2 <= self.gate
+        if blind is not None and np.any(blind):
+            in_gate &= ~np.asarray(blind, bool)[None, :, None]
         beta, lam = joint_association(g_gauss, in_gate, cfg.detection_probability, cfg.gate_probability,
                                       cfg.clutter_density, lateral_order(z, cfg.lateral_order_margin))
         # PDA weights: w_i * (beta_0 + sum_m beta_m * l_im / g_m), each term of mean 1 under the prior weights

@@ -7,6 +7,9 @@
 - **swap rate**: share of tracked frames in which the estimates fit the truth better with left and right
   exchanged (an identity swap), and the number of swap episodes.
 - **track loss**: frames LOST (share) and loss events (a tracked frame followed by a LOST one) per minute.
+- **capture** (only with ground truth of other objects: the simulator's busy scene): share of tracked frames
+  in which a leg estimate sits on something other than the user — within ``CAPTURE_NEAR`` of another
+  person's leg or a furniture leg and farther than ``CAPTURE_FAR`` from its own true leg — and its episodes.
 """
 
 from __future__ import annotations
@@ -16,6 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaitstab_ros.legs.estimate import GaitEstimate, TrackStatus
+
+CAPTURE_NEAR = 0.10  # [m] a leg estimate this close to another object's leg sits on it ...
+CAPTURE_FAR = 0.20  # [m] ... unless it is also within this of the user's own leg
 
 
 @dataclass(frozen=True)
@@ -28,9 +34,23 @@ class Truth:
     left_visible: np.ndarray
     right_visible: np.ndarray
     phase: np.ndarray
+    others: np.ndarray | None = None  # (T, K, 2) [m] other people's and furniture legs (NaN: absent), if known
 
     def __len__(self) -> int:
         return len(self.stamp)
+
+
+def captured(est_legs: np.ndarray, true_legs: np.ndarray, others: np.ndarray, near: float = CAPTURE_NEAR,
+             far: float = CAPTURE_FAR) -> np.ndarray:
+    """(T, 2) bool: leg estimate ``est_legs`` (T, 2, 2) within ``near`` [m] of one of ``others`` (T, K, 2;
+    NaN absent) and farther than ``far`` [m] from its own true leg ``true_legs`` (T, 2, 2)."""
+    if others.shape[1] == 0:
+        return np.zeros(est_legs.shape[:2], bool)
+    d = est_legs[:, :, None, :] - others[:, None, :, :]  # (T, 2, K, 2)
+    d_other = np.hypot(d[..., 0], d[..., 1])
+    d_other = np.where(np.isnan(d_other), np.inf, d_other).min(axis=2)
+    d_user = np.hypot(*(est_legs - true_legs).transpose(2, 0, 1))
+    return (d_other <= near) & (d_user > far)
 
 
 @dataclass(frozen=True)
@@ -84,7 +104,13 @@ def score(est: EstimateArrays, truth: Truth) -> dict:
     duration = float(truth.stamp[-1] - truth.stamp[0]) if n > 1 else 0.0
     losses = int(np.count_nonzero(tracked[:-1] & ~tracked[1:])) if n > 1 else 0
     per_phase = {int(k): float(conf[k, k] / conf[k].sum()) if conf[k].sum() else float("nan") for k in range(4)}
-    return {
+    extra = {}
+    if truth.others is not None:
+        cap = captured(np.stack([est.left, est.right], 1), np.stack([truth.left, truth.right], 1),
+                       truth.others).any(axis=1) & tracked
+        extra = {"captured_fraction": float(cap[tracked].mean()) if tracked.any() else float("nan"),
+                 "capture_episodes": _episodes(cap)}
+    return extra | {
         "frames": n,
         "duration_s": duration,
         "tracked_fraction": float(tracked.mean()) if n else 0.0,
@@ -133,4 +159,16 @@ def pool(scores: list[dict]) -> dict:
         "lost_fraction": float(1.0 - tracked.sum() / frames.sum()) if frames.sum() else 0.0,
         "loss_events": int(losses),
         "losses_per_min": float(losses / dur * 60.0) if dur > 0 else float("nan"),
-    }
+    } | _pool_capture(scores, tracked)
+
+
+def _pool_capture(scores: list[dict], tracked: np.ndarray) -> dict:
+    """Capture figures pooled over the runs that have them (tracked-frame weighted), or nothing."""
+    have = np.array(["captured_fraction" in s for s in scores])
+    if not have.any():
+        return {}
+    v = np.array([s.get("captured_fraction", np.nan) for s in scores], float)
+    ok = have & np.isfinite(v) & (tracked > 0)
+    return {"captured_fraction": float(np.sum(v[ok] * tracked[ok]) / np.sum(tracked[ok])) if ok.any() else float("nan"),
+            "capture_episodes": int(sum(s.get("capture_episodes", 0) for s in scores)),
+            "runs_with_others": int(have.sum())}

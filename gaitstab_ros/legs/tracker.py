@@ -3,17 +3,26 @@
 :meth:`LegTracker.step` takes a :class:`LaserScanData` and returns a :class:`GaitEstimate` stamped with the
 scan's stamp. Track management:
 
-- **start**: from the two leg candidates of one scan nearest the middle of the region of interest that are a
-  plausible pair (``min_leg_separation``..``max_leg_separation`` apart); left is the one with larger y
-  (``base_link``, the user faces +x). Until then the status is LOST.
+- **user lock**: tracks start only on legs within ``user_start_radius`` of the point where the user's legs
+  are expected (``user_x``, ``user_y`` in ``base_link``: behind the rollator, between the handles), on the
+  plausible pair (``min_leg_separation``..``max_leg_separation`` apart) nearest it; left is the one with
+  larger y (the user faces +x). A track whose legs' midpoint moves more than ``user_max_offset`` from that
+  point has followed someone else and is dropped. Passers-by and furniture outside the start region never
+  start a track, and a new pair in view restarts a lost-looking track only if it is in the start region.
+- **one leg**: with ``one_leg_start``, a single candidate in the start region (no pair seen) starts a track,
+  status PARTIAL: the hidden leg is placed beside it, on the other side of the user's centre line, with a
+  wide spread, and taken over by the first unclaimed detection beside the visible leg (reacquisition).
+  While one leg is seen and the other not, the hidden leg is predicted by the phase model and kept within
+  ``max_leg_separation`` of the visible one; the track is lost only when it stays hidden longer than
+  ``max_one_leg_time``, or both legs are unseen longer than ``max_coast_time``.
 - **phase**: the most probable gait phase of the chain (a terminal swing counts as its swing); after each
   update the double-support probability is shared between LDS and RDS by which foot leads
   (``leading_foot_scale``); the gait speeds the motion models use are learnt from the tracked legs.
 - **reacquisition**: a leg missed for ``reacquire_after`` while the other is detected restarts (its particles
   only) at an unclaimed detection beside the other leg, on its own side: a swing can outrun every mode's gate.
-- **loss**: a leg undetected for longer than ``max_coast_time``, a leg whose position std exceeds
-  ``max_position_std``, the two tracks merging onto one leg or drifting apart, or both legs missed while a new
-  pair is in view: both tracks restart (from the same scan if it holds a pair).
+- **loss**: the timeouts above, a coasting leg (the other unseen too) whose position std exceeds
+  ``max_position_std``, the two tracks merging onto one leg or drifting apart, the user lock, or both legs
+  missed while a new pair is in view: both tracks restart (from the same scan if it holds a start).
 - **time**: a scan older than the previous one, or one after a gap above ``max_time_gap``, restarts the
   tracks; an unusable scan gives a LOST estimate and leaves the tracks as they were.
 """
@@ -31,25 +40,30 @@ from gaitstab_ros.legs.estimate import GaitEstimate, LegEstimate, TrackStatus
 from gaitstab_ros.legs.imm import name_double_support, weigh_double_support_by_separation
 from gaitstab_ros.legs.imm_pf import ImmPdaParticleFilter
 from gaitstab_ros.legs.motion import GaitSpeedEstimator
+from gaitstab_ros.legs.static_map import StaticMap
 from gaitstab_ros.types import GaitPhase, LaserScanData
 
 
 _MAX_REACQUIRE_SPEED = 3.0  # [m/s] clip of the velocity a reacquired leg restarts with
+_HIDDEN_LEG_OFFSET = 0.2  # [m] a hidden leg at a one-leg start: this far beside the visible one (a step width)
+_REST_RADIUS = 0.15  # [m] a track whose centre stays within this is at rest (for the furniture check)
+_HIDDEN_LEG_STD = 0.15  # [m] and this spread: its first detection is taken over by reacquisition anyway
 
 
-def pick_leg_pair(positions: np.ndarray, home: np.ndarray, min_sep: float, max_sep: float
-                  ) -> tuple[int, int] | None:
+def pick_leg_pair(positions: np.ndarray, home: np.ndarray, min_sep: float, max_sep: float,
+                  max_lateral: float = math.inf) -> tuple[int, int] | None:
     """Indices (left, right) of the plausible pair of candidates nearest ``home``, or None.
 
-    A pair is plausible when its members are ``min_sep``..``max_sep`` [m] apart; it is scored by the distance
-    of its members from ``home`` (where the user's legs are expected); left has the larger y.
+    A pair is plausible when its members are ``min_sep``..``max_sep`` [m] apart and at most ``max_lateral``
+    [m] apart in y; it is scored by the distance of its members from ``home`` (where the user's legs are
+    expected); left has the larger y.
     """
     m = len(positions)
     if m < 2:
         return None
     i, j = np.triu_indices(m, 1)
     sep = np.hypot(*(positions[i] - positions[j]).T)
-    ok = (sep >= min_sep) & (sep <= max_sep)
+    ok = (sep >= min_sep) & (sep <= max_sep) & (np.abs(positions[i, 1] - positions[j, 1]) <= max_lateral)
     if not ok.any():
         return None
     dist = np.hypot(*(positions - home).T)
@@ -74,13 +88,22 @@ class LegTracker:
         self.resets: Counter[str] = Counter()  # why tracks restarted, for evaluation and diagnostics
         self.reacquired = 0  # legs restarted on a detection beside the other leg
         self.swaps_repaired = 0  # both legs restarted because one track had taken the other leg
+        self.track_starts = 0  # tracks started (each start is a new track identity)
+        self.one_leg_starts = 0  # of which from a single leg
         self.last_detections: Detections | None = None
+        self.static = StaticMap(config.static_after)  # where furniture stands (tracks do not start there)
+        self._scan_stamp = -math.inf  # [s] the last usable scan's stamp
+        # [s] stamp since which the user has shown one leg at most (None: a pair seen, or nobody there);
+        # kept across restarts, so one-leg starts cannot extend a hold past max_one_leg_time
+        self._one_leg_since: float | None = None
         self._clear()
 
     def _clear(self) -> None:
         self.initialised = False
         self.last_stamp: float | None = None
         self.unseen = np.zeros(2)  # [s] since each leg was last detected
+        self._held = np.zeros(2, bool)  # hidden legs placed by a one-leg start, until first reacquired
+        self._rest: tuple[float, np.ndarray] | None = None  # (since [s], where) the track's centre is at rest
         self._dt = 0.0  # [s] the last scan interval
         if hasattr(self, "speeds"):
             self.speeds.reset()
@@ -105,12 +128,18 @@ class LegTracker:
         stamp = det.stamp
         if not det.valid or not math.isfinite(stamp):
             return GaitEstimate.lost(stamp, self._lost_probabilities())
+        if stamp < self._scan_stamp:  # another recording, or the clock jumped: the furniture map is void
+            self.static.reset()
+        self._scan_stamp = stamp
+        self.static.update(det.positions, stamp)
         if self.initialised:
             dt = stamp - self.last_stamp
             if dt < 0:
                 self.reset("time went backwards")
+                self._one_leg_since = None
             elif dt > self.config.max_time_gap:
                 self.reset("time gap")
+                self._one_leg_since = None
         if not self.initialised:
             return self._start(det)
 
@@ -119,7 +148,10 @@ class LegTracker:
         f.ground_velocity = self.speeds.ground_velocity
         f.swing_speed = self.speeds.swing_speed
         f.predict(dt)
-        beta = f.update(det.positions, self._detection_std(det))
+        # a leg hidden beyond max_coast_time (held on the other) takes no detection: only reacquisition, beside
+        # the seen leg on its own side, brings it back, so its wide prediction cannot capture the seen leg
+        beta = f.update(det.positions, self._detection_std(det),
+                        blind=self._held | (self.unseen > self.config.max_coast_time))
         visible = (1.0 - beta[:, 0]) > self.config.visible_threshold
         pos = f.position_moments()[0]
         f.set_state_probabilities(name_double_support(f.state_mu, float(pos[0, 0] - pos[1, 0]),
@@ -130,11 +162,22 @@ class LegTracker:
                 self.config.double_support_min_separation, self.config.double_support_separation_width))
         self.speeds.update(pos, bool(visible.all()), f.mu, dt)
         self.unseen = np.where(visible, 0.0, self.unseen + dt)
+        self._held &= ~visible
+        if visible.all():
+            self._one_leg_since = None
+        elif self._one_leg_since is None:
+            self._one_leg_since = stamp - float(self.unseen.max())
         self.last_stamp = stamp
+        if not visible.any() and len(det):
+            visible = self._catch_up(det, beta, visible)
         if not visible.all() and len(det):
             visible = self._reacquire(det, beta, visible)
-        reason = self._loss_reason()
-        if not reason and (self.unseen >= max(self.config.reacquire_after, 1e-9)).all() and self._pair(det):
+            self._held &= ~visible
+        if visible.sum() == 1:  # the hidden leg stays within a stride of the seen one
+            seen = int(np.flatnonzero(visible)[0])
+            f.tether(1 - seen, f.position_moments()[0][seen], self.config.max_leg_separation)
+        reason = self._loss_reason(visible, det)
+        if not reason and (self.unseen >= max(self.config.reacquire_after, 1e-9)).all() and self._pair_near_track(det):
             reason = "both legs missed"  # neither track explains what is seen, and a new pair is there
         if reason:
             self.reset(reason, forget_legs=False)
@@ -146,20 +189,67 @@ class LegTracker:
         cfg = self.config
         return np.where(det.merged, cfg.merged_measurement_std, cfg.measurement_std)
 
-    def _pair(self, det: Detections) -> tuple[int, int] | None:
-        cfg = self.config
-        home = np.array([(cfg.roi_x_min + cfg.roi_x_max) / 2, (cfg.roi_y_min + cfg.roi_y_max) / 2])
-        return pick_leg_pair(det.positions, home, cfg.min_leg_separation, cfg.max_leg_separation)
+    @property
+    def home(self) -> np.ndarray:
+        """Where the user's legs are expected, (2,) [m] in base_link."""
+        return np.array([self.config.user_x, self.config.user_y])
 
-    def _start(self, det: Detections) -> GaitEstimate:
+    def _in_start_region(self, det: Detections) -> np.ndarray:
+        """(M,) bool: candidates a track may start on — near the user's place and not on furniture."""
+        near = np.hypot(*(det.positions - self.home).T) <= self.config.user_start_radius
+        return near & ~self.static.is_static(det.positions, det.stamp)
+
+    def _pair(self, det: Detections) -> tuple[int, int] | None:
+        """The pair to start a track on: plausible, both legs in the start region, nearest the user's place."""
+        cfg = self.config
+        idx = np.flatnonzero(self._in_start_region(det))
+        pair = pick_leg_pair(det.positions[idx], self.home, cfg.min_leg_separation, cfg.max_leg_separation,
+                             cfg.max_lateral_separation)
+        return None if pair is None else (int(idx[pair[0]]), int(idx[pair[1]]))
+
+    def _pair_near_track(self, det: Detections) -> bool:
+        """A start pair within a stride (``max_leg_separation``) of the track's legs' midpoint: the user's
+        legs outran both tracks. A pair elsewhere — another person — restarts nothing: the track coasts."""
         pair = self._pair(det)
         if pair is None:
-            return GaitEstimate.lost(det.stamp, self._lost_probabilities())
-        self.filter.initialise(det.positions[pair[0]], det.positions[pair[1]])
+            return False
+        centre = self.filter.position_moments()[0].mean(axis=0)
+        mid = det.positions[list(pair)].mean(axis=0)
+        return float(np.hypot(*(mid - centre))) <= self.config.max_leg_separation
+
+    def _start(self, det: Detections) -> GaitEstimate:
+        cfg = self.config
+        pair = self._pair(det)
+        unseen = np.zeros(2)
+        if pair is not None:
+            self.filter.initialise(det.positions[pair[0]], det.positions[pair[1]])
+            visible = np.array([True, True])
+            self._one_leg_since = None
+        else:
+            inside = self._in_start_region(det)
+            if not inside.any():
+                self._one_leg_since = None  # nobody at the user's place
+            since = det.stamp if self._one_leg_since is None else self._one_leg_since
+            if not (cfg.one_leg_start and inside.any()) or det.stamp - since > cfg.max_one_leg_time:
+                return GaitEstimate.lost(det.stamp, self._lost_probabilities())
+            self._one_leg_since = since
+            dist = np.where(inside, np.hypot(*(det.positions - self.home).T), np.inf)
+            seen_pos = det.positions[int(np.argmin(dist))]
+            # the seen leg's side of the user's centre line names it; the hidden one goes to the other side
+            seen = 0 if seen_pos[1] >= cfg.user_y else 1
+            hidden_pos = seen_pos + np.array([0.0, -_HIDDEN_LEG_OFFSET if seen == 0 else _HIDDEN_LEG_OFFSET])
+            legs = (seen_pos, hidden_pos) if seen == 0 else (hidden_pos, seen_pos)
+            self.filter.initialise(*legs)
+            self.filter.reseed_leg(1 - seen, hidden_pos, np.zeros(2), _HIDDEN_LEG_STD)
+            visible = np.arange(2) == seen
+            unseen[1 - seen] = det.stamp - since  # the hold is timed from when the pair was last seen
+            self.one_leg_starts += 1
         self.initialised = True
+        self.track_starts += 1
         self.last_stamp = det.stamp
-        self.unseen = np.zeros(2)
-        return self._estimate(det.stamp, np.array([True, True]))
+        self.unseen = unseen
+        self._held = ~visible
+        return self._estimate(det.stamp, visible)
 
     def _reacquire(self, det: Detections, beta: np.ndarray, visible: np.ndarray) -> np.ndarray:
         """A leg missed for ``reacquire_after`` restarts at a detection beside the other, visible, leg.
@@ -195,17 +285,44 @@ class LegTracker:
             visible[leg] = True
         return visible
 
+    def _catch_up(self, det: Detections, beta: np.ndarray, visible: np.ndarray) -> np.ndarray:
+        """On one leg (the other held hidden), the seen leg's track lost its leg — a swing outran it: it
+        restarts at the nearest unclaimed detection within a stride (``max_leg_separation``) of its
+        prediction, so the hold goes on with the same track. Returns the updated ``visible``."""
+        cfg = self.config
+        held = self._held | (self.unseen > cfg.max_coast_time)
+        if held.sum() != 1:
+            return visible
+        leg = int(np.flatnonzero(~held)[0])
+        mean, _ = self.filter.position_moments()
+        dist = np.hypot(*(det.positions - mean[leg]).T)
+        ok = (beta[:, 1:].sum(axis=0) <= 0.1) & (dist <= cfg.max_leg_separation)
+        if not ok.any():
+            return visible
+        m = int(np.argmin(np.where(ok, dist, np.inf)))
+        elapsed = max(self.unseen[leg], self._dt)
+        v0 = np.clip((det.positions[m] - mean[leg]) / elapsed, -_MAX_REACQUIRE_SPEED, _MAX_REACQUIRE_SPEED)
+        self.filter.reseed_leg(leg, det.positions[m], v0)
+        self.speeds.forget_positions()
+        self.unseen[leg] = 0.0
+        self.reacquired += 1
+        visible = visible.copy()
+        visible[leg] = True
+        return visible
+
     def _pair_candidates(self, det: Detections, beta: np.ndarray, anchor: np.ndarray, leg: int
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Where ``leg``'s partner could be beside the other leg at ``anchor`` [m]: each detection's distance
         from it, whether it is unclaimed (neither leg's association probability above 0.1) within a leg
-        pair's separation of it, and whether it keeps the lateral order (``leg`` 0, the left one, not more
-        than ``lateral_order_margin`` to the right of ``anchor``; ``leg`` 1 mirrored)."""
+        pair's separation of it (and ``max_lateral_separation`` across), and whether it keeps the lateral
+        order (``leg`` 0, the left one, not more than ``lateral_order_margin`` to the right of ``anchor``;
+        ``leg`` 1 mirrored)."""
         cfg = self.config
         side = 1.0 if leg == 0 else -1.0
         sep = np.hypot(*(det.positions - anchor).T)
         near = ((beta[:, 1:].sum(axis=0) <= 0.1) & (sep <= cfg.max_leg_separation)
-                & (sep >= cfg.min_leg_separation))
+                & (sep >= cfg.min_leg_separation)
+                & (np.abs(det.positions[:, 1] - anchor[1]) <= cfg.max_lateral_separation))
         in_order = side * (det.positions[:, 1] - anchor[1]) >= -cfg.lateral_order_margin
         return sep, near, in_order
 
@@ -234,19 +351,45 @@ class LegTracker:
         self.swaps_repaired += 1
         return True
 
-    def _loss_reason(self) -> str:
+    def _loss_reason(self, visible: np.ndarray, det: Detections) -> str:
         cfg = self.config
-        if (self.unseen > cfg.max_coast_time).any():
+        if (self.unseen > cfg.max_coast_time).all():
+            return "legs not seen"
+        if (self.unseen > cfg.max_one_leg_time).any():
             return "leg not seen"
         mean, cov = self.filter.position_moments()
-        if (np.sqrt(np.trace(cov, axis1=1, axis2=2) / 2.0) > cfg.max_position_std).any():
+        held = ~visible & visible[::-1]  # hidden while the other is seen: tethered, its spread is bounded
+        if (~held & (np.sqrt(np.trace(cov, axis1=1, axis2=2) / 2.0) > cfg.max_position_std)).any():
             return "leg uncertain"
         sep = float(np.hypot(*(mean[0] - mean[1])))
-        if sep < cfg.min_leg_separation:
+        if sep < cfg.min_leg_separation and not held.any():
             return "tracks merged"
         if sep > 1.5 * cfg.max_leg_separation:
             return "tracks apart"
+        if visible.all() and abs(float(mean[0, 1] - mean[1, 1])) > cfg.max_lateral_separation:
+            return "legs too wide apart"  # one track is on someone else's leg beside the user
+        centre = mean[visible].mean(axis=0) if visible.any() else mean.mean(axis=0)
+        if float(np.hypot(*(centre - self.home))) > cfg.user_max_offset:
+            return "left the user's place"
+        if self.static.enabled and visible.any():
+            # at rest on things that stood there static_after before the track came to rest: furniture
+            if self._rest is None or float(np.hypot(*(centre - self._rest[1]))) > _REST_RADIUS:
+                self._rest = (self._scan_stamp, centre)
+            elif np.all(self.static.held_since(mean[visible], self._scan_stamp)
+                        <= self._rest[0] - cfg.static_after):
+                return "on furniture"
+            elif self._scan_stamp - self._rest[0] >= cfg.static_after and self._someone_moves_elsewhere(det, centre):
+                # at rest since the start, where it may have been put on furniture from the first scan, while
+                # someone moves in the start region: let go (a person standing still is dropped too: the price)
+                return "on furniture"
         return ""
+
+    def _someone_moves_elsewhere(self, det: Detections, centre: np.ndarray) -> bool:
+        """A leg candidate in the start region, not static, farther than a stride from the track's centre."""
+        if not len(det):
+            return False
+        far = np.hypot(*(det.positions - centre).T) > self.config.max_leg_separation
+        return bool((self._in_start_region(det) & far).any())
 
     def _lost_probabilities(self) -> np.ndarray:
         return np.asarray(self.config.initial_mode_probabilities, float)

@@ -17,7 +17,14 @@ topic                              type                                content
 /ground_truth/feet                 geometry_msgs/msg/PoseArray         [left, right] foot centres (z: sole lift), heading
 /ground_truth/torso_center         geometry_msgs/msg/PointStamped      3D mean of the shoulder and hip keypoints
 /ground_truth/rollator_pose        geometry_msgs/msg/PoseStamped       base_link in ``odom`` (every 4th scan stamp)
+/ground_truth/people               geometry_msgs/msg/PoseArray         scene ``busy`` only: other people's legs,
+                                                                       person k = poses 2k (left), 2k+1; NaN: absent
+/ground_truth/furniture            geometry_msgs/msg/PoseArray         scene ``busy`` only: chair and table legs
 =================================  ==================================  =============================================
+
+The scene option ``busy`` (``SensorSetup.scene``, ``gaitstab simulate --scene busy``) adds passers-by, people
+crossing behind the user, a companion beside the user and chairs and tables (``gaitstab_ros.sim.distractors``);
+who is who is in the manifest (``distractors``) and in the two topics above, in base_link like the user's legs.
 
 Every ``/ground_truth/*`` message except ``torso_center`` carries the stamp of the scan it belongs to (pair them
 with ``/scan`` by stamp); ``torso_center`` carries the camera frame's stamp. Ground truth is in ``base_link``
@@ -39,6 +46,7 @@ import numpy as np
 from gaitstab_ros.bag import BagWriter
 from gaitstab_ros.sim import body as bodymod
 from gaitstab_ros.sim import cdr
+from gaitstab_ros.sim.distractors import Distractors, make_distractors
 from gaitstab_ros.sim.lrf import LrfConfig, LrfScene, cast, measure
 from gaitstab_ros.sim.profiles import Subject
 from gaitstab_ros.sim.rgbd import CameraConfig, DepthRenderer, KeypointDetector, depth_measure, quadric, segment_frame
@@ -62,6 +70,9 @@ GT_MARGIN = "/ground_truth/margin"
 GT_FEET = "/ground_truth/feet"
 GT_TORSO = "/ground_truth/torso_center"
 GT_ROLLATOR = "/ground_truth/rollator_pose"
+GT_PEOPLE = "/ground_truth/people"
+GT_FURNITURE = "/ground_truth/furniture"
+SCENES = ("plain", "busy")
 
 FRAME_BASE, FRAME_ODOM, FRAME_LASER = "base_link", "odom", "laser"
 ODOM_DECIMATION = 4          # the rollator pose on every 4th scan stamp (about 9 Hz)
@@ -79,10 +90,18 @@ class SensorSetup:
     thresholds: LabelThresholds = field(default_factory=LabelThresholds)
     epoch: int = EPOCH
     camera_enabled: bool = True
+    scene: str = "plain"  # or "busy": passers-by, a companion and furniture (gaitstab_ros.sim.distractors)
+
+    def __post_init__(self) -> None:
+        if self.scene not in SCENES:
+            raise ValueError(f"unknown scene {self.scene!r}: one of {', '.join(SCENES)}")
 
     def as_dict(self) -> dict:
-        return {"rollator": self.rollator.as_dict(), "lrf": self.lrf.as_dict(), "camera": self.camera.as_dict(),
-                "thresholds": self.thresholds.as_dict(), "epoch": self.epoch, "camera_enabled": self.camera_enabled}
+        d = {"rollator": self.rollator.as_dict(), "lrf": self.lrf.as_dict(), "camera": self.camera.as_dict(),
+             "thresholds": self.thresholds.as_dict(), "epoch": self.epoch, "camera_enabled": self.camera_enabled}
+        if self.scene != "plain":  # only then: the plain scene's fingerprints (dataset caches) stay as they were
+            d["scene"] = self.scene
+        return d
 
 
 @dataclass
@@ -126,6 +145,7 @@ class SessionSummary:
     bag: str | None = None
     event_intervals: list = field(default_factory=list)  # [{"event", "start", "stop"}] [s since the epoch], scan stamps
     topics: dict = field(default_factory=dict)
+    distractors: dict | None = None  # scene "busy": who else is there (sim.distractors.Distractors.as_dict)
 
     @property
     def safe_share(self) -> float:
@@ -135,6 +155,8 @@ class SessionSummary:
     def as_dict(self) -> dict:
         d = asdict(self)
         d["safe_share"] = self.safe_share
+        if d["distractors"] is None:
+            del d["distractors"]
         return d
 
 
@@ -267,8 +289,10 @@ def _to_laser(points: np.ndarray, laser_odom: np.ndarray, yaw: float) -> np.ndar
     return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
 
 
-def lrf_scenes(gt: GroundTruth, sl: slice, subject: Subject, rollator: Rollator, room: Room) -> LrfScene:
-    """The objects of scans ``sl`` in the laser frame: two shank ellipses, frame posts, pillars, walls.
+def lrf_scenes(gt: GroundTruth, sl: slice, subject: Subject, rollator: Rollator, room: Room,
+               others: Distractors | None = None, others_legs: np.ndarray | None = None) -> LrfScene:
+    """The objects of scans ``sl`` in the laser frame: two shank ellipses, frame posts, pillars, walls, and
+    with ``others`` other people's legs (``others_legs``: (S_all, 2P, 2) in odom, NaN absent) and furniture.
 
     A shank cut by the scan plane is an ellipse: the tibia radius across, radius / cos(tilt) along the
     direction the shank leans. The rollator keeps heading 0 in odom, so the laser's yaw is its mount yaw.
@@ -298,6 +322,16 @@ def lrf_scenes(gt: GroundTruth, sl: slice, subject: Subject, rollator: Rollator,
             p = pil[near]
             xy = _to_laser(np.broadcast_to(p[:, :2], (n,) + p[:, :2].shape), laser_odom, yaw)
             circ.append(np.concatenate([xy, np.broadcast_to(p[:, 2:3], (n, len(p), 1))], axis=-1))
+    if others is not None and others.furniture:
+        fur = np.array(others.furniture)
+        xy = _to_laser(np.broadcast_to(fur[:, :2], (n,) + fur[:, :2].shape), laser_odom, yaw)
+        circ.append(np.concatenate([xy, np.broadcast_to(fur[:, 2:3], (n, len(fur), 1))], axis=-1))
+    if others is not None and others.n_legs:
+        legs = others_legs[sl]
+        absent = np.isnan(legs[..., 0])
+        xy = _to_laser(np.where(absent[..., None], 0.0, legs), laser_odom, yaw)
+        rad = np.where(absent, 0.0, others.leg_radii()[None, :])  # r = 0: no object
+        circ.append(np.concatenate([xy, rad[..., None]], axis=-1))
     # walls n . p = d in odom -> laser frame: n_l = R^T n, d_l = d - n . laser origin
     lines = []
     for (nx, ny), d in (((0.0, 1.0), room.half_width), ((0.0, -1.0), room.half_width), ((1.0, 0.0), room.back_wall_x)):
@@ -307,13 +341,14 @@ def lrf_scenes(gt: GroundTruth, sl: slice, subject: Subject, rollator: Rollator,
 
 
 def simulate_scans(gt: GroundTruth, subject: Subject, setup: SensorSetup, room: Room, rng: np.random.Generator,
-                   chunk: int = 128) -> tuple[np.ndarray, np.ndarray]:
+                   chunk: int = 128, others: Distractors | None = None) -> tuple[np.ndarray, np.ndarray]:
     """All scans of a session: measured ranges (S, N) float32 and how many beams hit each leg (S, 2)."""
     out = np.empty((len(gt.t), setup.lrf.beams), dtype=np.float32)
     leg_hits = np.empty((len(gt.t), 2), dtype=np.int32)
+    others_legs = others.people_legs(gt.t, gt.rollator, gt.rollator_speed) if others is not None else None
     for i0 in range(0, len(gt.t), chunk):
         sl = slice(i0, min(i0 + chunk, len(gt.t)))
-        true_r, hit = cast(lrf_scenes(gt, sl, subject, setup.rollator, room), setup.lrf)
+        true_r, hit = cast(lrf_scenes(gt, sl, subject, setup.rollator, room, others, others_legs), setup.lrf)
         out[sl] = measure(true_r, setup.lrf, rng)
         leg_hits[sl] = np.stack([(hit == 0).sum(1), (hit == 1).sum(1)], axis=1)
     return out, leg_hits
@@ -423,21 +458,29 @@ def simulate_session(subject: Subject, duration: float, seed: int, path: Path | 
                 for bit, name in EVENT_NAMES.items()},
         bag=str(path) if path is not None else None,
         event_intervals=event_intervals(gt.t, gt.events, setup.epoch))
+    others = None
+    if setup.scene == "busy":  # a fifth stream: the four above are unchanged
+        others = make_distractors(duration, gt.rollator, gt.t, np.random.default_rng(ss.spawn(1)[0]),
+                                  room.half_width)
+        summary.distractors = others.as_dict()
     if path is None:
         summary._gt = gt  # type: ignore[attr-defined]  (for callers that want the arrays)
         return summary
-    _write_bag(Path(path), subject, traj, room, gt, cam_t, setup, rng_lrf, rng_cam, progress, summary)
+    _write_bag(Path(path), subject, traj, room, gt, cam_t, setup, rng_lrf, rng_cam, progress, summary, others)
     summary._gt = gt  # type: ignore[attr-defined]
     return summary
 
 
 def _write_bag(path: Path, subject: Subject, traj: WalkTrajectory, room: Room, gt: GroundTruth, cam_t: np.ndarray,
                setup: SensorSetup, rng_lrf: np.random.Generator, rng_cam: np.random.Generator,
-               progress: Callable[[float], None] | None, summary: SessionSummary) -> None:
+               progress: Callable[[float], None] | None, summary: SessionSummary,
+               others: Distractors | None = None) -> None:
     epoch_ns = int(setup.epoch) * 1_000_000_000
     total = len(gt.t) + len(cam_t)
-    all_ranges, leg_hits = simulate_scans(gt, subject, setup, room, rng_lrf)
+    all_ranges, leg_hits = simulate_scans(gt, subject, setup, room, rng_lrf, others=others)
     streams = _scan_messages(gt, all_ranges, leg_hits, setup, epoch_ns)
+    if others is not None:
+        streams += _distractor_messages(gt, others, epoch_ns)
     if progress is not None:
         progress(len(gt.t) / total)
     if len(cam_t):
@@ -479,6 +522,19 @@ def _scan_messages(gt: GroundTruth, all_ranges: np.ndarray, leg_hits: np.ndarray
         (8, GT_ROLLATOR, rollator.msgtype, st[odom],
          rollator.encode_many(st[odom], _yaw_poses(rol[:, 0], rol[:, 1], zero, zero))),
     ]
+
+
+def _distractor_messages(gt: GroundTruth, others: Distractors, epoch_ns: int) -> list:
+    """Ground truth of who else is there, per scan, in base_link: other people's legs and furniture legs."""
+    st = epoch_ns + np.round(gt.t * 1e9).astype(np.int64)
+    out = []
+    legs = others.people_legs(gt.t, gt.rollator, gt.rollator_speed) - gt.rollator[:, None, :]
+    fur = np.array(others.furniture, float).reshape(-1, 3)[:, :2][None] - gt.rollator[:, None, :]
+    for order, topic, xy in ((5, GT_PEOPLE, legs), (7, GT_FURNITURE, fur)):
+        msg = cdr.PoseArray(FRAME_BASE, xy.shape[1])
+        z = np.zeros(xy.shape[:2])
+        out.append((order, topic, msg.msgtype, st, msg.encode_many(st, _yaw_poses(xy[..., 0], xy[..., 1], z, z))))
+    return out
 
 
 def _camera_messages(subject: Subject, traj: WalkTrajectory, room: Room, cam_t: np.ndarray, setup: SensorSetup,

@@ -2,12 +2,18 @@
 
 One gait_state per scan, stamped with the scan's stamp, bad scans answered with LOST, and two runs of a freshly
 started node give byte-identical outputs (seeded random numbers). A misspelt parameter stops the node with a
-message and a non-zero exit code.
+message and a non-zero exit code. Its /diagnostics report wrong frames, invalid scans and legs seen only outside
+the region of interest as WARN, with counts.
+
+The helpers for node processes and an in-process rclpy client (``start_node``, ``stop_process``,
+``RosClient``) are used by test_configs_start.py too.
 """
 
 import json
+import math
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -53,20 +59,75 @@ def scan_bag(tmp_path_factory) -> tuple[Path, list[int], set[int]]:
     return path, stamps, bad
 
 
-def _start(env, *extra) -> subprocess.Popen:
-    return subprocess.Popen(NODE + ["-p", "use_sim_time:=true", "--params-file", str(PARAMS), *extra], env=env,
+def start_node(env, module: str, *ros_args: str) -> subprocess.Popen:
+    """``python -m MODULE --ros-args ROS_ARGS`` on the test's environment, stdout and stderr in one pipe."""
+    return subprocess.Popen([sys.executable, "-m", module, "--ros-args", *ros_args], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def _stop(proc: subprocess.Popen) -> str:
+def _start(env, *extra) -> subprocess.Popen:
+    return start_node(env, "gaitstab_nodes.leg_tracker_node", "-p", "use_sim_time:=true", "--params-file",
+                      str(PARAMS), *extra)
+
+
+def stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> str:
+    """SIGINT (a clean exit 0 is expected), SIGKILL after ``timeout`` s; returns the process's output."""
     if proc.poll() is None:
-        proc.send_signal(2)  # SIGINT: a clean exit 0
+        proc.send_signal(2)
         try:
-            proc.wait(timeout=10)
+            proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
     return proc.stdout.read() if proc.stdout else ""
+
+
+class RosClient:
+    """An in-process rclpy node of its own context, on the test's domain (the ``ros_env`` fixture sets
+    ROS_DOMAIN_ID in os.environ). ``spin_until`` waits on a condition with a deadline while spinning."""
+
+    def __init__(self, name: str = "test_client"):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+
+        self._rclpy = rclpy
+        self.ctx = Context()
+        rclpy.init(args=[], context=self.ctx)
+        self.node = Node(name, context=self.ctx)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+
+    def __enter__(self) -> "RosClient":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.node.destroy_node()
+        self._rclpy.shutdown(context=self.ctx)
+
+    def spin_until(self, predicate, timeout: float, what: str, proc: subprocess.Popen | None = None):
+        """Spin until ``predicate()`` is truthy (returns it); fails after ``timeout`` s, or at once if ``proc``
+        exits meanwhile (with its output)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            value = predicate()
+            if value:
+                return value
+            if proc is not None and proc.poll() is not None:
+                raise AssertionError(f"waiting for {what}: the process exited with code {proc.returncode}:\n"
+                                     f"{proc.stdout.read() if proc.stdout else ''}")
+            if time.monotonic() > deadline:
+                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def publishes(self, node_name: str, topic: str, namespace: str = "/") -> bool:
+        """Whether the graph shows node ``node_name`` publishing ``topic`` (fully qualified)."""
+        try:
+            topics = self.node.get_publisher_names_and_types_by_node(node_name, namespace)
+        except Exception:  # noqa: BLE001 - not (yet) in the graph
+            return False
+        return any(name == topic for name, _ in topics)
 
 
 # The leg tracker alone: each scan must cause exactly one gait_state (the graph's contract wants more nodes).
@@ -97,7 +158,7 @@ def test_one_gait_state_per_scan_reproducibly(ros_env, scan_bag, tmp_path):
         try:
             res = _replay(ros_env, bag, tmp_path / f"out{k}", tmp_path / f"s{k}.json")
         finally:
-            log = _stop(node)
+            log = stop_process(node)
         assert res.returncode == 0, res.stdout + res.stderr + log
         assert node.returncode == 0, log
         assert "Traceback" not in log
@@ -132,3 +193,80 @@ def test_misspelt_parameter_stops_the_node_with_a_message(ros_env):
     assert res.returncode == 2
     assert "particle_per_mode" in res.stderr and "particles_per_mode" in res.stderr
     assert "Traceback" not in res.stderr
+
+
+# ------------------------------------------------------------------------------------------- /diagnostics
+DIAG_NAME = "leg_tracker: scans and tracks"
+LEGS_IN_ROI = np.array([[-0.6, 0.1], [-0.65, -0.1]])  # base_link, inside the shipped ROI
+LEGS_BEHIND_ROI = np.array([[-2.2, 0.1], [-2.25, -0.12]])  # 2 m from the laser, behind the ROI (x < -1.4)
+
+
+def _scan_msg(LaserScan, centres, stamp: float, frame_id: str = "laser", ranges=None):
+    """A sensor_msgs/LaserScan of leg circles seen by the shipped config's laser (x -0.25, facing backwards)."""
+    from gaitstab_ros.legs.synthetic import raycast_circles
+
+    s = raycast_circles(centres, 0.05, stamp=stamp, laser_xy=(-0.25, 0.0), laser_yaw=math.pi)
+    msg = LaserScan(angle_min=s.angle_min, angle_max=s.angle_max, angle_increment=s.angle_increment,
+                    range_min=s.range_min, range_max=s.range_max,
+                    ranges=(s.ranges if ranges is None else ranges(s.ranges)).tolist())
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(round(stamp * 1e9)), 1_000_000_000)
+    msg.header.frame_id = frame_id
+    return msg
+
+
+def test_diagnostics_warn_with_counts_on_wrong_frames_invalid_scans_and_legs_outside_the_roi(ros_env):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import LaserScan
+
+    proc = start_node(ros_env, "gaitstab_nodes.leg_tracker_node", "--params-file", str(PARAMS),
+                      "-p", "diagnostics_period:=0.25", "-p", "roi_warn_after:=1.0")
+    statuses = []  # (arrival time, DiagnosticStatus) of the leg tracker's status
+    try:
+        with RosClient("test_leg_diagnostics") as c:
+            c.node.create_subscription(DiagnosticArray, "diagnostics",
+                                       lambda m: statuses.extend((time.monotonic(), s) for s in m.status
+                                                                 if s.name == DIAG_NAME), 10)
+            pub = c.node.create_publisher(LaserScan, "scan", qos_profile_sensor_data)
+            c.spin_until(lambda: pub.get_subscription_count() > 0 and statuses, 60, "the node's scan subscription "
+                         "and first diagnostics", proc)
+            values = lambda: {kv.key: kv.value for kv in statuses[-1][1].values}  # noqa: E731
+            t, sent = 100.0, 0
+
+            def send(centres, n, **kw):
+                nonlocal t, sent
+                for _ in range(n):
+                    pub.publish(_scan_msg(LaserScan, centres, t, **kw))
+                    t += 0.05
+                    sent += 1
+                    c.executor.spin_once(timeout_sec=0.02)  # pace the scans (and take diagnostics meanwhile)
+                c.spin_until(lambda: int(values()["scans received"]) >= sent, 20, f"{sent} scans counted", proc)
+
+            send(LEGS_IN_ROI, 10)  # a good start
+            assert statuses[-1][1].level == DiagnosticStatus.OK, statuses[-1][1].message
+            send(LEGS_IN_ROI, 5, frame_id="base_scan")  # the wrong laser
+            send(LEGS_IN_ROI, 4, ranges=lambda r: np.full_like(r, np.nan))  # NaN-only
+            send(LEGS_IN_ROI, 3, ranges=lambda r: r[:-7])  # fewer ranges than the angles say
+            t_out = time.monotonic()
+            deadline = time.monotonic() + 30
+            while not any(s.level == DiagnosticStatus.WARN and "outside the region of interest" in s.message
+                          for at, s in statuses if at > t_out):
+                assert time.monotonic() < deadline, "no WARN for legs outside the ROI within 30 s"
+                send(LEGS_BEHIND_ROI, 4)  # legs only behind the ROI, at 20 Hz
+            v = values()
+    finally:
+        log = stop_process(proc)
+    assert proc.returncode == 0, log
+    assert "Traceback" not in log
+    assert all(s.hardware_id == "gaitstab" and s.level != DiagnosticStatus.ERROR for _, s in statuses)
+    warns = [s.message for _, s in statuses if s.level == DiagnosticStatus.WARN]
+    assert any("in frame 'base_scan', but laser_frame is 'laser'" in m for m in warns), warns
+    assert any("no finite returns" in m for m in warns) and any("wrong length" in m for m in warns), warns
+    assert v["scans received"] == str(sent)
+    assert v["frame_id mismatches"] == "5" and v["last frame_id"] == "laser"
+    assert v["invalid scans"] == "7"
+    assert v["invalid scans: no finite returns"] == "4" and v["invalid scans: wrong length"] == "3"
+    assert int(v["checked scans with candidates only outside the ROI"]) >= 3  # counted on one in 4 empty scans
+    assert int(v["outside-ROI checks"]) >= int(v["checked scans with candidates only outside the ROI"])
+    assert v["scans TRACKING"] != "0" and v["track status"] in ("LOST", "PARTIAL")
+    assert sum(int(v[f"scans {k}"]) for k in ("TRACKING", "PARTIAL", "LOST")) == sent

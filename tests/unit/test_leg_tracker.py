@@ -137,36 +137,133 @@ def test_unusable_scan_gives_lost_and_leaves_the_tracks(walk):
     assert e.status == TrackStatus.LOST
 
 
-def test_occlusion_coasts_then_loss_restarts(walk):
+def _only(w, i, leg):
+    """Scan of frame ``i`` of walk ``w`` with only one leg (0 left, 1 right) in view."""
+    pos = (w.left, w.right)[leg][i]
+    return raycast_circles(pos[None], 0.055, stamp=float(w.t[i]), n_beams=720, **LASER)
+
+
+def test_occlusion_coasts_holds_on_one_leg_and_reacquires(walk):
     w, scans = walk
     tr = LegTracker(CFG, np.random.default_rng(3))
     _steady(tr, scans)
-
-    def only_left(i):
-        return raycast_circles(w.left[i][None], 0.055, stamp=float(w.t[i]), n_beams=720, **LASER)
-
-    n_short = int(0.3 * RATE)  # shorter than max_coast_time: coasting
+    n_short = int(0.3 * RATE)
     for i in range(40, 40 + n_short):
-        e = tr.step(only_left(i))
+        e = tr.step(_only(w, i, 0))
         assert e.status == TrackStatus.PARTIAL and e.left.visible and not e.right.visible
     e = tr.step(scans[40 + n_short])
     assert e.status == TrackStatus.TRACKING and not tr.resets
     assert np.hypot(*(e.right.position - w.right[40 + n_short])) < 0.05  # identity kept
-    # a longer occlusion loses the track: LOST until both legs are seen, then a new start
-    statuses = [tr.step(only_left(i)).status for i in range(60, 60 + int(1.5 * RATE))]
-    assert sum(tr.resets.values()) == 1 and set(tr.resets) <= {"leg not seen", "leg uncertain"}
-    assert statuses[-1] == TrackStatus.LOST
-    e = tr.step(scans[60 + int(1.5 * RATE)])
+    # 1.5 s on one leg (longer than max_coast_time, shorter than max_one_leg_time): held, the hidden leg predicted
+    # within a stride of the seen one
+    hold = range(60, 60 + int(1.5 * RATE))
+    for i in hold:
+        e = tr.step(_only(w, i, 0))
+        assert e.status == TrackStatus.PARTIAL and e.left.visible and not e.right.visible
+        assert np.hypot(*(e.left.position - w.left[i])) < 0.03
+        assert np.hypot(*(e.right.position - e.left.position)) <= CFG.max_leg_separation + 1e-6
+    assert not tr.resets and np.all(np.isfinite(e.right.covariance))
+    # the hidden leg reappears: both tracked again within 0.3 s, on the right leg, same track
+    back = [tr.step(scans[i]) for i in range(hold.stop, hold.stop + int(0.3 * RATE))]
+    first = next(k for k, x in enumerate(back) if x.status == TrackStatus.TRACKING)
+    assert first / RATE <= 0.3
+    assert all(np.hypot(*(x.right.position - w.right[hold.stop + k])) < 0.05 for k, x in enumerate(back[first:]))
+    assert tr.track_starts == 1 and not tr.resets
+
+
+def test_one_leg_hold_is_bounded_then_lost_until_a_pair(walk):
+    w, scans = walk
+    cfg = CFG.replace(max_one_leg_time=1.0)
+    tr = LegTracker(cfg, np.random.default_rng(3))
+    _steady(tr, scans)
+    statuses = [tr.step(_only(w, i, 1)).status for i in range(40, 40 + int(2.0 * RATE))]
+    lost_at = statuses.index(TrackStatus.LOST) / RATE
+    assert 1.0 <= lost_at <= 1.0 + 2.0 / RATE  # LOST right after max_one_leg_time ...
+    assert set(statuses[statuses.index(TrackStatus.LOST):]) == {TrackStatus.LOST}  # ... and stays LOST
+    assert tr.resets == {"leg not seen": 1}  # no one-leg restart stretches the hold
+    e = tr.step(scans[40 + int(2.0 * RATE)])
+    assert e.status == TrackStatus.TRACKING and tr.track_starts == 2
+
+
+def test_both_legs_unseen_beyond_max_coast_time_is_lost(walk):
+    w, scans = walk
+    tr = LegTracker(CFG, np.random.default_rng(3))
+    _steady(tr, scans)
+    empty = [tr.step_detections(Detections.empty(float(w.t[i]), valid=True)).status
+             for i in range(40, 40 + int(1.2 * RATE))]
+    lost_at = empty.index(TrackStatus.LOST) / RATE  # by max_coast_time at the latest (earlier if too uncertain)
+    assert lost_at <= CFG.max_coast_time + 2.0 / RATE
+    assert set(empty[empty.index(TrackStatus.LOST):]) == {TrackStatus.LOST}
+    assert sum(tr.resets.values()) == 1 and set(tr.resets) <= {"legs not seen", "leg uncertain"}
+
+
+@pytest.mark.parametrize("seen", [0, 1])
+def test_a_track_starts_from_one_leg_and_takes_the_other_when_it_appears(walk, seen):
+    """One leg in view (the other hidden from the start): PARTIAL at once, the hidden leg beside it; when the
+    other leg shows up the track is TRACKING within 0.3 s with both legs on their own legs, whichever leg
+    was seen first (a wrong side guess is repaired)."""
+    w, scans = walk
+    tr = LegTracker(CFG, np.random.default_rng(1))
+    for i in range(10):
+        e = tr.step(_only(w, i, seen))
+        assert e.status == TrackStatus.PARTIAL
+        vis = (e.left, e.right)[seen]
+        # within 0.1 m: the seen leg may swing at 2 m/s before the new track has learnt the swing speed
+        assert vis.visible and np.hypot(*(vis.position - (w.left, w.right)[seen][i])) < 0.1
+    assert tr.track_starts == 1 and tr.one_leg_starts == 1
+    out = [tr.step(scans[i]) for i in range(10, 10 + int(0.3 * RATE) + 1)]
+    first = next(k for k, x in enumerate(out) if x.status == TrackStatus.TRACKING)
+    assert first / RATE <= 0.3
+    for k, x in enumerate(out[first:], start=10 + first):
+        assert np.hypot(*(x.left.position - w.left[k])) < 0.05 and np.hypot(*(x.right.position - w.right[k])) < 0.05
+    assert tr.track_starts == 1  # the same track: no restart on the way
+
+
+def test_one_leg_start_can_be_switched_off(walk):
+    w, _ = walk
+    tr = LegTracker(CFG.replace(one_leg_start=False), np.random.default_rng(1))
+    assert all(tr.step(_only(w, i, 0)).status == TrackStatus.LOST for i in range(10))
+
+
+def test_tracks_start_only_at_the_users_place():
+    """A leg pair (or one leg) outside the start region — a passer-by beside the rollator — starts nothing;
+    the user's pair starts the track even with the passer-by's nearer to the ROI centre of an old config."""
+    cfg = CFG.replace(roi_y_min=-1.5, roi_y_max=1.5)
+    tr = LegTracker(cfg, np.random.default_rng(0))
+    passer = np.array([[-0.8, 1.0], [-0.8, 0.8]])
+    for k in range(5):
+        e = tr.step(raycast_circles(passer, 0.055, stamp=1.0 + 0.04 * k, n_beams=720, **LASER))
+        assert e.status == TrackStatus.LOST
+    e = tr.step(raycast_circles(passer[:1], 0.055, stamp=1.2, n_beams=720, **LASER))
+    assert e.status == TrackStatus.LOST
+    user = np.array([[-0.75, 0.1], [-0.75, -0.1]])
+    e = tr.step(raycast_circles(np.concatenate([passer, user]), 0.055, stamp=1.24, n_beams=720, **LASER))
     assert e.status == TrackStatus.TRACKING
-    assert np.hypot(*(e.left.position - w.left[60 + int(1.5 * RATE)])) < 0.03
+    assert np.hypot(*(e.left.position - user[0])) < 0.03 and np.hypot(*(e.right.position - user[1])) < 0.03
+
+
+def test_a_track_that_wanders_off_the_users_place_is_dropped():
+    cfg = CFG.replace(roi_x_min=-3.0)
+    tr = LegTracker(cfg, np.random.default_rng(0))
+    legs = np.array([[-0.75, 0.1], [-0.75, -0.1]])
+    t = 1.0
+    for k in range(60):  # the pair walks away backwards at 0.5 m/s
+        pos = legs + np.array([-0.5 * 0.04 * k, 0.0])
+        e = tr.step(raycast_circles(pos, 0.055, stamp=t + 0.04 * k, n_beams=720, **LASER))
+        centre = pos.mean(axis=0)
+        if np.hypot(*(centre - tr.home)) > cfg.user_max_offset + 0.05:
+            assert e.status == TrackStatus.LOST
+    assert tr.resets["left the user's place"] == 1
 
 
 def test_no_scan_no_pair_stays_lost():
     tr = LegTracker(CFG, np.random.default_rng(0))
     e = tr.step_detections(Detections.empty(1.0, valid=True))
     assert e.status == TrackStatus.LOST and not tr.initialised
-    e = tr.step(raycast_circles(np.array([[-0.8, 0.0]]), 0.055, stamp=1.1, **LASER))
-    assert e.status == TrackStatus.LOST
+    one = raycast_circles(np.array([[-0.8, 0.0]]), 0.055, stamp=1.1, **LASER)
+    assert tr.step(one).status == TrackStatus.PARTIAL  # a one-leg start
+    tr = LegTracker(CFG.replace(one_leg_start=False), np.random.default_rng(0))
+    assert tr.step(one).status == TrackStatus.LOST
 
 
 def test_pair_choice_takes_the_nearest_plausible_pair_left_first():

@@ -1,0 +1,109 @@
+"""Every shipped config starts what it configures: each node parameters file in config/ through its real node
+process (``--ros-args --params-file FILE``), graph.yaml through ``gaitstab launch``, on an isolated ROS domain.
+
+A node is up when the graph shows it publishing its output topic (its publishers are created after its
+parameters are declared and validated, and after its model is loaded); it must then stop cleanly on SIGINT
+(exit code 0, no traceback). A config file this test does not know fails it, so a new one gets covered.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from test_leg_tracker_node import RosClient, start_node, stop_process  # same folder: shared node helpers
+
+pytestmark = [pytest.mark.dds, pytest.mark.timeout(240)]
+
+CONFIG = Path(__file__).resolve().parents[2] / "config"
+UP_S = 90.0  # generous: torch or MediaPipe imports on a loaded 2-core machine; a pass is much faster
+
+# node (the params file's section) -> (module, an output topic the node publishes once it is up)
+NODES = {
+    "leg_tracker": ("gaitstab_nodes.leg_tracker_node", "/gait_state"),
+    "com_estimator": ("gaitstab_nodes.com_estimator_node", "/com_state"),
+    "stability_predictor": ("gaitstab_nodes.stability_node", "/fall_risk"),
+    "pose_detector": ("gaitstab_nodes.pose_detector_node", "/body_keypoints"),
+}
+# config files that are not node parameters, and how they are covered
+GRAPH = "graph.yaml"  # `gaitstab launch config/graph.yaml`: started below as such
+REPLAY_CONTRACT = "replay.yaml"  # a replay contract: read by `gaitstab replay`, no process of its own
+
+
+def _params_file_node(path: Path) -> str | None:
+    """The node a ROS 2 params file is for (its one '/name: {ros__parameters: ...}' section), else None."""
+    doc = yaml.safe_load(path.read_text()) or {}
+    sections = [k for k, v in doc.items() if isinstance(v, dict) and "ros__parameters" in v]
+    if len(sections) != 1 or len(doc) != 1:
+        return None
+    return sections[0].lstrip("/")
+
+
+def _configs() -> list[str]:
+    return sorted(p.name for p in CONFIG.glob("*.yaml"))
+
+
+def test_every_config_file_is_known_here():
+    for name in _configs():
+        node = _params_file_node(CONFIG / name)
+        assert node in NODES or name in (GRAPH, REPLAY_CONTRACT), \
+            f"config/{name}: neither a params file of {sorted(NODES)} nor a known non-params config"
+
+
+@pytest.mark.parametrize("name", [n for n in _configs() if _params_file_node(CONFIG / n)])
+def test_params_file_starts_its_node(name, ros_env):
+    node = _params_file_node(CONFIG / name)
+    module, topic = NODES[node]
+    if node == "pose_detector":
+        from gaitstab_ros.com.mediapipe_backend import INSTALL_HINT, mediapipe_available
+
+        if not mediapipe_available():
+            # `make setup NO_DETECTOR=1` (or a CI image without it): the optional node validates the file,
+            # then stops with the install command; that much is checked, starting it is not possible here
+            res = subprocess.run([sys.executable, "-m", module, "--ros-args", "--params-file", str(CONFIG / name)],
+                                 env=ros_env, capture_output=True, text=True, timeout=120)
+            assert res.returncode == 2 and INSTALL_HINT in res.stderr and "parameter" not in res.stderr, res.stderr
+            pytest.skip(f"MediaPipe is not installed: pose_detector accepted config/{name} and stopped with the "
+                        f"install hint ({INSTALL_HINT})")
+    proc = start_node(ros_env, module, "--params-file", str(CONFIG / name))
+    try:
+        with RosClient("test_config_client") as c:
+            c.spin_until(lambda: c.publishes(node, topic), UP_S, f"{node} publishing {topic}", proc)
+            assert proc.poll() is None
+    finally:
+        log = stop_process(proc)
+    assert proc.returncode == 0, log
+    assert "Traceback" not in log and "cannot start" not in log, log
+
+
+def test_graph_starts_all_its_nodes_through_the_launcher(ros_env):
+    from gaitstab_ros.launch import load_graph
+
+    graph = load_graph(CONFIG / GRAPH)
+    names = [n.name for n in graph.nodes]
+    assert set(names) <= set(NODES) and names
+    proc = subprocess.Popen([sys.executable, "-m", "gaitstab_ros.cli", "launch", str(CONFIG / GRAPH)], env=ros_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        with RosClient("test_graph_client") as c:
+            for name in names:
+                c.spin_until(lambda: c.publishes(name, NODES[name][1]), UP_S, f"{name} publishing", proc)
+            assert proc.poll() is None
+    finally:
+        log = stop_process(proc, timeout=20)
+    assert proc.returncode == 0, log
+    assert "Traceback" not in log and "cannot start" not in log, log
+
+
+def test_replay_contract_is_read_by_the_replay_tool():
+    from gaitstab_ros.replay.contract import load_contract
+
+    contract = load_contract(CONFIG / REPLAY_CONTRACT)  # raises on a bad contract
+    assert contract.inputs
+    pytest.skip("config/replay.yaml is a replay contract (gaitstab_ros/replay/contract.py), not a process to "
+                "start: tests/regression/test_sample_walk.py replays the sample walk through config/graph.yaml "
+                "with it")
