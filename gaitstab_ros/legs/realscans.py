@@ -55,17 +55,30 @@ def read_labelled(path: Path | str, scan_topic: str = "/training_scan",
     return out
 
 
+def _greedy_pairs(d: np.ndarray, tol: float, one_set: bool = False) -> list[tuple[int, int]]:
+    """One-to-one (row, column) pairs of a distance matrix, closest first, each at most ``tol`` apart: each row
+    and each column is used once. ``one_set``: rows and columns are the same items (a square matrix with inf
+    on and below the diagonal), each used once in either role."""
+    row_used, col_used = np.zeros(d.shape[0], bool), np.zeros(d.shape[1], bool)
+    if one_set:
+        col_used = row_used
+    out = []
+    for flat in np.argsort(d, axis=None):
+        i, j = np.unravel_index(flat, d.shape)
+        if d[i, j] > tol:
+            break
+        if not row_used[i] and not col_used[j]:
+            row_used[i] = col_used[j] = True
+            out.append((int(i), int(j)))
+    return out
+
+
 def _matches(det: np.ndarray, lab: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
     """(label matched (K,), detection matched (M,)) with one-to-one greedy matching by distance <= tol."""
     lab_ok, det_ok = np.zeros(len(lab), bool), np.zeros(len(det), bool)
     if len(det) and len(lab):
-        d = np.hypot(*(det[:, None, :] - lab[None, :, :]).transpose(2, 0, 1))
-        for flat in np.argsort(d, axis=None):
-            i, j = np.unravel_index(flat, d.shape)
-            if d[i, j] > tol:
-                break
-            if not det_ok[i] and not lab_ok[j]:
-                det_ok[i] = lab_ok[j] = True
+        for i, j in _greedy_pairs(np.hypot(*(det[:, None, :] - lab[None, :, :]).transpose(2, 0, 1)), tol):
+            det_ok[i] = lab_ok[j] = True
     return lab_ok, det_ok
 
 
@@ -305,13 +318,9 @@ def pair_legs(legs: np.ndarray, max_separation: float = 0.8) -> tuple[np.ndarray
     if m:
         d = np.hypot(*(legs[:, None, :] - legs[None, :, :]).transpose(2, 0, 1))
         d[np.tril_indices(m)] = np.inf
-        for flat in np.argsort(d, axis=None):
-            i, j = np.unravel_index(flat, d.shape)
-            if d[i, j] > max_separation:
-                break
-            if not used[i] and not used[j]:
-                used[i] = used[j] = True
-                persons.append((legs[i] + legs[j]) / 2)
+        for i, j in _greedy_pairs(d, max_separation, one_set=True):
+            used[i] = used[j] = True
+            persons.append((legs[i] + legs[j]) / 2)
     persons += [legs[k] for k in np.flatnonzero(~used)]
     return np.array(persons, float).reshape(-1, 2), int(np.sum(~used))
 

@@ -176,7 +176,7 @@ class LegTracker:
         if visible.sum() == 1:  # the hidden leg stays within a stride of the seen one
             seen = int(np.flatnonzero(visible)[0])
             f.tether(1 - seen, f.position_moments()[0][seen], self.config.max_leg_separation)
-        reason = self._loss_reason(visible, det)
+        reason = self._loss_reason(visible)
         if not reason and (self.unseen >= max(self.config.reacquire_after, 1e-9)).all() and self._pair_near_track(det):
             reason = "both legs missed"  # neither track explains what is seen, and a new pair is there
         if reason:
@@ -274,16 +274,19 @@ class LegTracker:
                     visible[:] = True
                 continue
             dist = np.where(ok, np.hypot(*(det.positions - mean[leg]).T), np.inf)
-            m = int(np.argmin(dist))
-            # the leg outran its track: its mean velocity since the track last had it (at least one scan)
-            elapsed = max(self.unseen[leg], self._dt)
-            v0 = np.clip((det.positions[m] - mean[leg]) / elapsed, -_MAX_REACQUIRE_SPEED, _MAX_REACQUIRE_SPEED)
-            self.filter.reseed_leg(leg, det.positions[m], v0)
-            self.speeds.forget_positions()
-            self.unseen[leg] = 0.0
-            self.reacquired += 1
+            self._reseed_at(leg, det.positions[int(np.argmin(dist))], mean[leg])
             visible[leg] = True
         return visible
+
+    def _reseed_at(self, leg: int, position: np.ndarray, predicted: np.ndarray) -> None:
+        """Restart ``leg`` at a detection ``position`` [m]: the leg outran its track (prediction ``predicted``),
+        so it starts with its mean velocity since the track last had it (over at least one scan)."""
+        elapsed = max(self.unseen[leg], self._dt)
+        v0 = np.clip((position - predicted) / elapsed, -_MAX_REACQUIRE_SPEED, _MAX_REACQUIRE_SPEED)
+        self.filter.reseed_leg(leg, position, v0)
+        self.speeds.forget_positions()
+        self.unseen[leg] = 0.0
+        self.reacquired += 1
 
     def _catch_up(self, det: Detections, beta: np.ndarray, visible: np.ndarray) -> np.ndarray:
         """On one leg (the other held hidden), the seen leg's track lost its leg — a swing outran it: it
@@ -299,13 +302,7 @@ class LegTracker:
         ok = (beta[:, 1:].sum(axis=0) <= 0.1) & (dist <= cfg.max_leg_separation)
         if not ok.any():
             return visible
-        m = int(np.argmin(np.where(ok, dist, np.inf)))
-        elapsed = max(self.unseen[leg], self._dt)
-        v0 = np.clip((det.positions[m] - mean[leg]) / elapsed, -_MAX_REACQUIRE_SPEED, _MAX_REACQUIRE_SPEED)
-        self.filter.reseed_leg(leg, det.positions[m], v0)
-        self.speeds.forget_positions()
-        self.unseen[leg] = 0.0
-        self.reacquired += 1
+        self._reseed_at(leg, det.positions[int(np.argmin(np.where(ok, dist, np.inf)))], mean[leg])
         visible = visible.copy()
         visible[leg] = True
         return visible
@@ -351,7 +348,7 @@ class LegTracker:
         self.swaps_repaired += 1
         return True
 
-    def _loss_reason(self, visible: np.ndarray, det: Detections) -> str:
+    def _loss_reason(self, visible: np.ndarray) -> str:
         cfg = self.config
         if (self.unseen > cfg.max_coast_time).all():
             return "legs not seen"
@@ -378,18 +375,7 @@ class LegTracker:
             elif np.all(self.static.held_since(mean[visible], self._scan_stamp)
                         <= self._rest[0] - cfg.static_after):
                 return "on furniture"
-            elif self._scan_stamp - self._rest[0] >= cfg.static_after and self._someone_moves_elsewhere(det, centre):
-                # at rest since the start, where it may have been put on furniture from the first scan, while
-                # someone moves in the start region: let go (a person standing still is dropped too: the price)
-                return "on furniture"
         return ""
-
-    def _someone_moves_elsewhere(self, det: Detections, centre: np.ndarray) -> bool:
-        """A leg candidate in the start region, not static, farther than a stride from the track's centre."""
-        if not len(det):
-            return False
-        far = np.hypot(*(det.positions - centre).T) > self.config.max_leg_separation
-        return bool((self._in_start_region(det) & far).any())
 
     def _lost_probabilities(self) -> np.ndarray:
         return np.asarray(self.config.initial_mode_probabilities, float)
