@@ -7,9 +7,9 @@
     # the alarm: chosen by `gaitstab train` on the validation split (the last 20 % of every training session;
     # models/stability_fc_lstm.json, "alarm"), never on test data
     on_threshold: 0.15
-    off_threshold: 0.05
-    min_off_frames: 16
-    min_on_frames: 2
+    off_threshold: 0.15
+    min_off_frames: 8
+    min_on_frames: 1
     warmup_frames: 40
     max_input_age: 0.25
     pair_timeout: 0.1
