@@ -11,7 +11,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 MSG_SRCS := $(wildcard msg_defs/gaitstab_msgs/msg/*.msg) msg_defs/gaitstab_msgs/CMakeLists.txt msg_defs/gaitstab_msgs/package.xml
 
 .PHONY: setup test demo doctor lock clean
-setup: $(VENV)/.stamp-project
+setup: $(VENV)/.stamp-project $(VENV)/.stamp-ros
 
 $(VENV)/.stamp-venv:
 	$(PYTHON_BASE) -m venv $(VENV)
@@ -40,6 +40,13 @@ $(VENV)/.stamp-msgs: $(MSG_SRCS) $(VENV)/.stamp-deps
 
 $(VENV)/.stamp-project: pyproject.toml $(VENV)/.stamp-msgs
 	$(PIP) install -q --no-deps --no-build-isolation -e .
+	touch $@
+
+# The ament layout of `ros2 run gaitstab_nodes <node>` (pyproject.toml data-files: nodes/ros/ -> share/, lib/): a wheel
+# install puts it under the prefix itself, the editable install above does not, so it is copied (docs/ros2.md).
+$(VENV)/.stamp-ros: pyproject.toml scripts/install_ros_surface.py $(wildcard nodes/ros/*.* nodes/ros/lib/* nodes/ros/resource/*) \
+		$(VENV)/.stamp-project
+	$(PY) scripts/install_ros_surface.py
 	touch $@
 
 test: setup

@@ -4,12 +4,21 @@ A node's parameters are a list of :class:`ParamSpec`. The rclpy side (``gaitstab
 them with descriptors and ranges; offline tools (evaluation, dataset building) load the same YAML files
 through :func:`load_params_file` with the same validation, so a node and its offline twin cannot disagree.
 A key in a parameters file that no spec declares is an error, never silently ignored.
+
+Params files are read here for everyone (node start-up, ``gaitstab launch``, ``gaitstab doctor``, offline
+tools) with the checks rcl would otherwise make late or with a traceback: YAML errors are one line naming
+the file, line and column (:func:`read_yaml`); the file's structure and values are checked as rcl's parser
+needs them (:func:`check_params_file`: no list mixing integers and floats, no nested lists, only
+``ros__parameters`` in a node's section); and a file with no section for the node that reads it is an error
+naming the sections found and the node (:func:`check_params_sections`, with a did-you-mean).
 """
 
 from __future__ import annotations
 
+import difflib
 import math
-from dataclasses import dataclass, field
+import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -137,29 +146,215 @@ def _flatten(tree: dict, prefix: str = "") -> dict[str, Any]:
     return out
 
 
+# -- reading YAML files: one-line errors ---------------------------------------------------------------
+class YamlFileError(ValueError):
+    """A YAML file cannot be read or parsed; ``str()`` is one line naming the file (and line, column)."""
+
+
+class UniqueKeyLoader(yaml.SafeLoader):
+    """A SafeLoader that rejects duplicate mapping keys (PyYAML silently keeps the last one)."""
+
+
+def _construct_mapping(loader: UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    seen: set = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}", key_node.start_mark)
+        seen.add(key)
+    return loader.construct_mapping(node, deep=deep)
+
+
+UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+# 1e3 and 2E-5 are floats to rcl (and YAML 1.2), strings to PyYAML's YAML 1.1 rules: read them as rcl does
+UniqueKeyLoader.add_implicit_resolver("tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9]+(\.[0-9]*)?[eE][-+]?[0-9]+$"),
+                                      list("-+0123456789"))
+
+
+def yaml_error_line(path: Path | str, exc: yaml.YAMLError, what: str = "YAML file") -> str:
+    """``FILE:LINE:COL: invalid YAML in WHAT: PROBLEM (CONTEXT at line N)``: one line, 1-based positions."""
+    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+    problem = getattr(exc, "problem", None) or " ".join(str(exc).split())
+    where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark is not None else str(path)
+    context, cmark = getattr(exc, "context", None), getattr(exc, "context_mark", None)
+    text = " ".join(str(problem).split())
+    if context:
+        text += f" ({' '.join(str(context).split())}"
+        if cmark is not None and mark is not None and cmark.line != mark.line:
+            text += f" at line {cmark.line + 1}"
+        text += ")"
+    return f"{where}: invalid YAML in {what}: {text}"
+
+
+def _compose(path: Path, what: str) -> tuple[Any, yaml.Node | None]:
+    """(data, node tree) of a YAML file; duplicate keys are errors; raises YamlFileError (one line)."""
+    try:
+        with open(path, encoding="utf-8") as stream:  # a file object: marks name the file
+            loader = UniqueKeyLoader(stream)
+            try:
+                node = loader.get_single_node()
+                data = loader.construct_document(node) if node is not None else None
+            finally:
+                loader.dispose()
+    except OSError as exc:
+        raise YamlFileError(f"cannot read {what} {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise YamlFileError(f"{path}: {what} is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset "
+                            f"{exc.start})") from None
+    except yaml.YAMLError as exc:
+        raise YamlFileError(yaml_error_line(path, exc, what)) from None
+    return data, node
+
+
+def read_yaml(path: Path | str, what: str = "YAML file") -> Any:
+    """The contents of a YAML file; raises :class:`YamlFileError` with a one-line message."""
+    return _compose(Path(path), what)[0]
+
+
+# -- params files: structure, rcl's value rules, sections ------------------------------------------------
+def _at(path: Path, node: yaml.Node) -> str:
+    return f"{path}:{node.start_mark.line + 1}"
+
+
+def _node_kind(node: yaml.Node) -> str:
+    if isinstance(node, yaml.MappingNode):
+        return "a mapping"
+    if isinstance(node, yaml.SequenceNode):
+        return "a list"
+    return f"{node.tag.rsplit(':', 1)[-1]} {node.value!r}"
+
+
+_SCALAR_TAGS = {"tag:yaml.org,2002:" + t: t for t in ("int", "float", "bool", "str", "null")}
+
+
+def _scalar_kind(node: yaml.ScalarNode) -> str:
+    return _SCALAR_TAGS.get(node.tag, "str")
+
+
+def _check_value(path: Path, name: str, node: yaml.Node) -> None:
+    """One parameter value as rcl's parser takes it: a scalar or a flat list of one type."""
+    if isinstance(node, yaml.MappingNode):  # a.b: nested names
+        for key_node, value in node.value:
+            if not isinstance(key_node, yaml.ScalarNode):
+                raise ParameterError(f"{_at(path, key_node)}: parameter names under '{name}' must be strings")
+            _check_value(path, f"{name}.{key_node.value}", value)
+        return
+    if not isinstance(node, yaml.SequenceNode):
+        return
+    kinds = []
+    for item in node.value:
+        if not isinstance(item, yaml.ScalarNode):
+            raise ParameterError(f"{_at(path, item)}: parameter '{name}': a list may hold only numbers, booleans or "
+                                 f"strings, got {_node_kind(item)} (rcl cannot read nested lists or mappings)")
+        kinds.append(_scalar_kind(item))
+    if set(kinds) == {"int", "float"}:
+        first = node.value[kinds.index("int")]
+        raise ParameterError(f"{_at(path, first)}: parameter '{name}': the list mixes integers and floats "
+                             f"({first.value!r}); rcl rejects it: write every number with a decimal point "
+                             f"({first.value}.0)")
+    if len(set(kinds)) > 1:
+        raise ParameterError(f"{_at(path, node)}: parameter '{name}': the list mixes {' and '.join(sorted(set(kinds)))} "
+                             "values; rcl needs one type per list")
+
+
+def _sections(path: Path, node: yaml.MappingNode, data: dict, prefix: str = "") -> list[tuple[str, dict]]:
+    """(node name, its ros__parameters) for each section of a params file, in file order; nested mappings
+    without ``ros__parameters`` are namespaces (``ns: {node: {ros__parameters: ...}}``)."""
+    out = []
+    for key_node, value_node in node.value:
+        key = data_key = key_node.value if isinstance(key_node, yaml.ScalarNode) else None
+        if not isinstance(key, str) or not key or key_node.tag != "tag:yaml.org,2002:str":
+            raise ParameterError(f"{_at(path, key_node)}: node name {key!r} must be a non-empty string")
+        name = f"{prefix}/{key.strip('/')}" if prefix else key
+        section = data[data_key]
+        if not isinstance(value_node, yaml.MappingNode) or not value_node.value:
+            raise ParameterError(f"{_at(path, value_node)}: '{name}' must map to 'ros__parameters' (a mapping), "
+                                 f"got {'an empty mapping' if isinstance(value_node, yaml.MappingNode) else _node_kind(value_node)}")
+        keys = [k.value for k, _ in value_node.value]
+        if "ros__parameters" in keys:
+            params_node = value_node.value[keys.index("ros__parameters")][1]
+            if keys != ["ros__parameters"] or not isinstance(params_node, yaml.MappingNode):
+                raise ParameterError(f"{_at(path, value_node)}: section '{name}' must contain only a "
+                                     "'ros__parameters' mapping")
+            for pk, pv in params_node.value:
+                if not isinstance(pk, yaml.ScalarNode):
+                    raise ParameterError(f"{_at(path, pk)}: parameter names in '{name}' must be strings")
+                _check_value(path, str(pk.value), pv)
+            out.append((name, section["ros__parameters"]))
+        else:
+            out += _sections(path, value_node, section, name)
+    return out
+
+
+def check_params_file(path: Path | str) -> list[tuple[str, dict]]:
+    """Read and check a ROS 2 params file; ``[(section name, ros__parameters), ...]`` in file order.
+
+    Raises :class:`ParameterError` (one line, with the file and line) where rcl would fail to parse the file
+    or silently misread it."""
+    path = Path(path)
+    try:
+        data, node = _compose(path, "params file")
+    except YamlFileError as exc:
+        raise ParameterError(str(exc)) from None
+    if not isinstance(node, yaml.MappingNode) or not node.value:
+        got = "nothing" if node is None else ("an empty mapping" if isinstance(node, yaml.MappingNode)
+                                               else _node_kind(node))
+        raise ParameterError(f"{path}: a params file must map node names to 'ros__parameters' (e.g. "
+                             f"'/leg_tracker:' or '/**:'), got {got}")
+    return _sections(path, node, data)
+
+
+def params_section_matches(key: str, fqn: str) -> bool:
+    """Whether a params-file top-level ``key`` applies to node ``fqn`` (rcl's rules: a missing leading '/'
+    is added, ``*`` matches one name token and ``**`` any number of them)."""
+    tokens = key.strip("/").split("/") if key.strip("/") else []
+    pattern = ""
+    for tok in tokens:
+        pattern += r"(?:/[^/]+)*" if tok == "**" else r"/[^/]+" if tok == "*" else "/" + re.escape(tok)
+    return re.fullmatch(pattern, fqn) is not None
+
+
+def _fqn(node_name: str) -> str:
+    return node_name if node_name.startswith("/") else f"/{node_name}"
+
+
+def no_section_message(path: Path | str, fqn: str, names: Sequence[str], others: Sequence[str] = ()) -> str:
+    """Why a params file does not apply to node ``fqn``: the sections found, a did-you-mean, the fix.
+    ``others``: names of other nodes the sections may be meant for (not a misspelling then)."""
+    fqn = _fqn(fqn)
+    base = fqn.rsplit("/", 1)[-1]
+    hints = []
+    for name in names:
+        if any(params_section_matches(name, _fqn(o)) for o in others):
+            continue
+        bare = name.strip("/").rsplit("/", 1)[-1]
+        if difflib.get_close_matches(bare, [base], n=1, cutoff=0.6):
+            hints.append(f"did you mean '{fqn}' for '{name}'?")
+    found = ", ".join(f"'{n}'" for n in names)
+    return (f"params file {path} has no section for node '{fqn}' (sections: {found}"
+            + (f"; {' '.join(hints)}" if hints else "") + f"); use '{fqn}:' or '/**:'")
+
+
+def check_params_sections(path: Path | str, node_name: str,
+                          sections: list[tuple[str, dict]] | None = None) -> list[tuple[str, dict]]:
+    """The sections of a params file that apply to ``node_name`` (fully qualified, or a bare name taken as
+    ``/name``); none is a :class:`ParameterError` naming the sections found and the node."""
+    sections = check_params_file(path) if sections is None else sections
+    fqn = _fqn(node_name)
+    matching = [(n, p) for n, p in sections if params_section_matches(n, fqn)]
+    if not matching:
+        raise ParameterError(no_section_message(path, fqn, [n for n, _ in sections]))
+    return matching
+
+
 def read_params_file(path: Path | str, node_name: str) -> dict[str, Any]:
     """Parameters for ``node_name`` (fully qualified, e.g. ``/leg_tracker``) from a ROS 2 params YAML.
 
-    Sections ``/**`` and the node's own name are merged (the node's own wins), as rclpy does.
+    Every section that applies to the node (its own name, ``/**``, ``*`` patterns) is merged in file order,
+    the later winning, as rcl does. A file with no such section is an error (rclpy would ignore it silently).
     """
-    path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text()) or {}
-    except (OSError, yaml.YAMLError) as exc:
-        raise ParameterError(f"cannot read parameters file {path}: {exc}") from None
-    if not isinstance(doc, dict):
-        raise ParameterError(f"{path}: top level must be a mapping of node names")
-    fq = node_name if node_name.startswith("/") else f"/{node_name}"
     merged: dict[str, Any] = {}
-    for key in ("/**", fq.lstrip("/"), fq):
-        section = doc.get(key)
-        if section is None:
-            continue
-        if not isinstance(section, dict) or set(section) - {"ros__parameters"}:
-            raise ParameterError(f"{path}: section '{key}' must hold only 'ros__parameters'")
-        params = section.get("ros__parameters") or {}
-        if not isinstance(params, dict):
-            raise ParameterError(f"{path}: '{key}.ros__parameters' must be a mapping")
+    for _, params in check_params_sections(path, node_name):
         merged.update(_flatten(params))
     return merged
 

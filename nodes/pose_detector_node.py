@@ -19,8 +19,11 @@ import signal
 import sys
 
 # SIGINT while the heavy imports below still run: a clean exit (rclpy.init installs its own handler later).
+# Started by `gaitstab launch`, the launcher's start wrapper (gaitstab_ros/launch/child.py) has installed a
+# handler that is safe inside C-level imports already: keep it.
 # ruff: noqa: E402
-signal.signal(signal.SIGINT, lambda *_: sys.exit(0))
+if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+    signal.signal(signal.SIGINT, lambda *_: sys.exit(0))
 
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data

@@ -8,6 +8,12 @@ Modes:
 
 Outputs are recorded into an mcap bag with the message's own ``header.stamp`` as bag time (the clock
 time for messages without a header), so two lockstep replays give identical output bags.
+
+Before the first message the bag is checked against the contract (``check_bag``: readable, not truncated,
+the contract's inputs with their types), and while the graph is discovered every subscriber of an input
+topic and every publisher of a recorded topic is compared with the types the replay uses: a graph that
+subscribes ``/scan`` as another type than the bag's is an error as soon as its subscription is seen (DDS
+would never match the two, and the wait would end in "no subscriber" only after the discovery timeout).
 """
 
 from __future__ import annotations
@@ -26,7 +32,7 @@ from rosgraph_msgs.msg import Clock
 
 from gaitstab_nodes.cdr import from_cdr, message_class, stamp_ns
 from gaitstab_ros.bag import BagError, BagReader, BagWriter
-from gaitstab_ros.replay.contract import ReplayContract
+from gaitstab_ros.replay.contract import BagCheck, ReplayContract, check_bag
 from gaitstab_ros.replay.stats import ReplayStats, Timeout
 
 # Deep queues: lockstep never has more than a handful in flight, realtime at high rate may. Reliable and
@@ -101,21 +107,41 @@ class Replayer:
         needed_in = [t for t in input_types if self.contract.input(t) and self.contract.input(t).expect]
         needed_out = sorted({o for t in needed_in for o in self.contract.input(t).expect})
         while True:
+            self._check_graph_types(input_types)
             missing = [f"subscriber of {t}" for t in needed_in if self._pubs[t].get_subscription_count() < 1]
             # matched endpoints, not just discovered ones: a message sent before the match would be lost
             missing += [f"publisher of {t}" for t in needed_out if self._subs[t].get_publisher_count() < 1]
             if not missing:
-                self._wait_graph_settled(deadline)
+                self._wait_graph_settled(deadline, input_types)
                 return
             if time.monotonic() > deadline:
                 raise ReplayError(f"graph not ready after {timeout:.0f} s: no {', no '.join(missing)}")
             self.executor.spin_once(timeout_sec=0.05)
 
+    def _check_graph_types(self, input_types: dict[str, str]) -> None:
+        """A subscriber of an input topic (a publisher of a recorded topic) with another type than ours: DDS
+        never matches the two, so say so now rather than time out waiting for the match."""
+        def who(info) -> str:  # the endpoint may be known before its node's name is
+            if "_NODE_NAME_UNKNOWN_" in info.node_name:
+                return ""
+            return f" (node {info.node_namespace.rstrip('/')}/{info.node_name})"
+
+        for topic, msgtype in input_types.items():
+            for info in self.node.get_subscriptions_info_by_topic(topic):
+                if info.topic_type != msgtype:
+                    raise ReplayError(f"topic {topic}: the bag has {msgtype}, the graph subscribes "
+                                      f"{info.topic_type}{who(info)}")
+        for out in self.contract.outputs:
+            for info in self.node.get_publishers_info_by_topic(out.topic):
+                if info.topic_type != out.msgtype:
+                    raise ReplayError(f"topic {out.topic}: the replay contract records {out.msgtype}, the graph "
+                                      f"publishes {info.topic_type}{who(info)}")
+
     def _endpoint_counts(self) -> tuple:
         topics = sorted({i.topic for i in self.contract.inputs} | set(self.contract.output_topics))
         return tuple((self.node.count_publishers(t), self.node.count_subscribers(t)) for t in topics)
 
-    def _wait_graph_settled(self, deadline: float, quiet: float = 1.0) -> None:
+    def _wait_graph_settled(self, deadline: float, input_types: dict[str, str], quiet: float = 1.0) -> None:
         """Edges inside the graph (e.g. com_estimator -> stability_predictor) match on their own, out of our
         sight: wait until no endpoint on the contract's topics has appeared for ``quiet`` seconds."""
         last, since = self._endpoint_counts(), time.monotonic()
@@ -123,6 +149,7 @@ class Replayer:
             self.executor.spin_once(timeout_sec=0.05)
             now = self._endpoint_counts()
             if now != last:
+                self._check_graph_types(input_types)
                 last, since = now, time.monotonic()
 
     # -- publishing ------------------------------------------------------------------------------------------
@@ -146,26 +173,21 @@ class Replayer:
             self.executor.spin_once(timeout_sec=min(remaining, 0.05))
 
     def run(self, bag_path: Path, out_path: Path | None, *, mode: str = "lockstep", rate: float = 1.0,
-            settle: float = 1.0, on_ready: Callable[[], None] | None = None) -> ReplayStats:
+            settle: float = 1.0, on_ready: Callable[[], None] | None = None,
+            checked: BagCheck | None = None) -> ReplayStats:
         """Replay ``bag_path``; record outputs into ``out_path`` (mcap) if given.
 
         ``on_ready`` is called once the graph is discovered, just before the first message (benchmarks
-        start their clocks there)."""
+        start their clocks there). ``checked``: the bag's :func:`check_bag` result if the caller made it
+        already (before starting a graph); otherwise the bag is checked here first (BagError)."""
         if mode not in ("lockstep", "realtime"):
             raise ReplayError(f"unknown mode {mode!r}")
         if not rate > 0:
             raise ReplayError("rate must be positive")
+        if checked is None or Path(checked.path) != Path(bag_path):
+            checked = check_bag(bag_path, self.contract)
         with BagReader(bag_path) as bag:
-            topics = bag.topics()
-            input_types = {t.topic: topics[t.topic].msgtype for t in self.contract.inputs if t.topic in topics}
-            if not input_types:
-                raise ReplayError(f"{bag_path}: none of the contract's input topics "
-                                  f"({', '.join(i.topic for i in self.contract.inputs)}) is in the bag")
-            stale = bag.stale_definitions(input_types)
-            if stale:  # raw CDR of another definition would not decode in the nodes: say so before starting
-                raise ReplayError(f"{bag_path}: {', '.join(stale)} recorded with another definition than this "
-                                  "gaitstab's msg_defs/ (an older release; e.g. GaitState and CenterOfMass gained "
-                                  "session_id): replay the sensor topics instead, or re-record")
+            input_types = dict(checked.input_types)
             self.wait_for_graph(input_types)
             if on_ready is not None:
                 on_ready()

@@ -2,8 +2,15 @@
 
 ``run_node(factory, name)`` initialises rclpy, builds the node (a :class:`StartupError` — bad parameters,
 missing model — ends the process with its message and exit code 2), spins until SIGINT/SIGTERM or an
-external shutdown (a clean exit 0, also when the signal comes while the node is being built), and always
-destroys the node and shuts rclpy down.
+external shutdown (a clean exit 0, also when the signal comes while rclpy starts or the node is being built),
+and always destroys the node and shuts rclpy down.
+
+Signals: from its first line to its clean-up, SIGINT and SIGTERM both raise ``KeyboardInterrupt`` in the
+main thread (rclpy's own handlers, installed by ``rclpy.init``, shut the context down and then call these);
+during the clean-up further ones are ignored (the launcher's SIGKILL bounds a clean-up that hangs), and the
+previous handlers are back when ``run_node`` returns. The module-level imports of a node run before
+``run_node``: under ``gaitstab launch`` they are covered by ``gaitstab_ros/launch/child.py`` (a stop then is
+exit code 0 too, and the node gets SIGTERM when the launcher dies, even by ``kill -9``).
 """
 
 from __future__ import annotations
@@ -16,6 +23,8 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
 
 class StartupError(RuntimeError):
     """The node cannot start (its message is printed for the user, exit code 2)."""
@@ -23,7 +32,14 @@ class StartupError(RuntimeError):
 
 def run_node(factory: Callable[[], Node], name: str, on_exit: Callable[[Node], None] | None = None,
              args: list[str] | None = None) -> int:
-    signal.signal(signal.SIGINT, signal.default_int_handler)  # from here on rclpy's own SIGINT handling
+    cleaning_up = False
+
+    def on_stop_signal(_signum, _frame):
+        if not cleaning_up:
+            raise KeyboardInterrupt
+
+    # from here on a stop is a KeyboardInterrupt (rclpy.init chains its own handlers to these)
+    previous = {sig: signal.signal(sig, on_stop_signal) for sig in _STOP_SIGNALS}
     node = executor = None
     try:
         rclpy.init(args=sys.argv if args is None else args)
@@ -42,14 +58,19 @@ def run_node(factory: Callable[[], Node], name: str, on_exit: Callable[[Node], N
             raise
         executor.add_node(node)
         executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):  # SIGINT at any point: a clean exit
+    except (KeyboardInterrupt, ExternalShutdownException):  # SIGINT/SIGTERM at any point: a clean exit
         pass
     finally:
-        if node is not None:
-            if on_exit is not None:
-                on_exit(node)
-            node.destroy_node()
-        if executor is not None:
-            executor.shutdown()
-        rclpy.try_shutdown()
+        cleaning_up = True
+        try:
+            if node is not None:
+                if on_exit is not None:
+                    on_exit(node)
+                node.destroy_node()
+            if executor is not None:
+                executor.shutdown()
+            rclpy.try_shutdown()
+        finally:
+            for sig, handler in previous.items():  # None: one set outside Python, not restorable
+                signal.signal(sig, signal.SIG_DFL if handler is None else handler)
     return 0

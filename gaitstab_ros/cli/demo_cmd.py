@@ -2,7 +2,8 @@
 
 Makes the deterministic sample bag if needed, launches ``config/graph.yaml`` with simulated time,
 replays the walk in lockstep, records the outputs, and prints the alarm timeline and the metrics against
-the bag's ground truth; writes the output bag and a figure.
+the bag's ground truth; writes the output bag and a figure. The graph and contract files, the output
+folder and files, and the input bag (``replay_cmd.checked_bag``) are checked before the graph starts.
 """
 
 from __future__ import annotations
@@ -24,6 +25,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--contract", type=Path, default=None, help="replay contract (default config/replay.yaml)")
 
 
+def _sample_is_current(path: Path, fingerprint: str) -> bool:
+    stamp = path / "simulator.sha256"
+    return (path / "metadata.yaml").is_file() and stamp.is_file() and stamp.read_text().strip() == fingerprint
+
+
 def sample_bag(folder: Path) -> Path:
     """The sample walk under ``folder``, made (again) unless a bag made by this simulator is there."""
     import shutil
@@ -34,7 +40,7 @@ def sample_bag(folder: Path) -> Path:
     path = folder / "sample_walk"
     stamp = path / "simulator.sha256"
     fingerprint = simulator_fingerprint()
-    if (path / "metadata.yaml").is_file() and stamp.is_file() and stamp.read_text().strip() == fingerprint:
+    if _sample_is_current(path, fingerprint):
         return path
     if path.exists():
         print(f"the sample walk at {path} was made by another simulator version: making it again", flush=True)
@@ -45,28 +51,42 @@ def sample_bag(folder: Path) -> Path:
     return path
 
 
+OUTPUT_BAG, GRAPH_LOG, FIGURE, SUMMARY = "output", "graph.log", "fall_risk.png", "summary.json"
+
+
 def run(args: argparse.Namespace) -> int:
     from gaitstab_ros.bag import BagError
+    from gaitstab_ros.cli.replay_cmd import check_outputs, checked_bag
     from gaitstab_ros.launch import GraphError, Supervisor, load_graph
     from gaitstab_ros.replay.contract import ContractError, load_contract
     from gaitstab_ros.stability import replay_report as rr
 
     out = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    bag = args.bag or sample_bag(Path("out"))
     try:
         graph = dataclasses.replace(load_graph(args.graph or config_dir() / "graph.yaml"), use_sim_time=True)
         contract = load_contract(args.contract or config_dir() / "replay.yaml")
     except (GraphError, ContractError) as exc:
         raise CliError(str(exc)) from None
+    outputs = [("--out", out, "folder"), ("--out", out / OUTPUT_BAG, "bag")]
+    outputs += [("--out", out / name, "file") for name in (GRAPH_LOG, FIGURE, SUMMARY)]
+    if args.bag is None:
+        from gaitstab_ros.sim.fingerprint import simulator_fingerprint
+
+        if not _sample_is_current(Path("out") / "sample_walk", simulator_fingerprint()):
+            outputs.append(("the sample walk's folder", Path("out") / "sample_walk", "folder"))
+    check_outputs(outputs, [args.bag] if args.bag is not None else [])
+    bag = args.bag or sample_bag(Path("out"))
+    checked = checked_bag(bag, contract)
+    print(checked.line(), flush=True)
+    out.mkdir(parents=True, exist_ok=True)
     from gaitstab_ros.launch.domain import claim_domain
 
     domain, chosen = claim_domain()  # before rclpy starts: the graph and the replayer share it
     print(f"DDS domain {domain} ({'free on this host' if chosen else 'ROS_DOMAIN_ID'})", flush=True)
     from gaitstab_nodes.replay import Replayer, ReplayError
 
-    out_bag = out / "output"
-    logs = out / "graph.log"
+    out_bag = out / OUTPUT_BAG
+    logs = out / GRAPH_LOG
     with open(logs, "w") as logf:
         def log(line: str) -> None:
             logf.write(line + "\n")
@@ -77,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             with Supervisor(graph, env=dict(os.environ), log=log) as sup:  # __enter__ starts the nodes
                 with Replayer(contract) as rep:
-                    stats = rep.run(bag, out_bag, mode="lockstep")
+                    stats = rep.run(bag, out_bag, mode="lockstep", checked=checked)
                 if sup.poll() not in (None, 0):
                     raise CliError(f"the graph stopped during the replay (exit {sup.poll()}); see {logs}")
         except (BagError, ReplayError) as exc:
@@ -101,9 +121,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"  for the controller: {e['nuisance_stops_per_min']:.2f} nuisance stops (an UNKNOWN stretch or a false "
           f"alarm starting in Safe walking) per Safe minute; UNKNOWN in {e['unknown_share_of_safe'] * 100:.1f} % of "
           "the Safe frames")
-    fig = out / "fall_risk.png"
+    fig = out / FIGURE
     rr.figure(outcome, fig, title=f"{bag.name}: fall-risk probability and state against ground truth")
-    (out / "summary.json").write_text(json.dumps({"replay": stats.to_dict("lockstep"), "metrics": summary},
-                                                 indent=1, default=float) + "\n")
-    print(f"\nwrote {out_bag} (output bag), {fig} (figure), {out / 'summary.json'}")
+    (out / SUMMARY).write_text(json.dumps({"replay": stats.to_dict("lockstep"), "metrics": summary},
+                                          indent=1, default=float) + "\n")
+    print(f"\nwrote {out_bag} (output bag), {fig} (figure), {out / SUMMARY}")
     return 1 if stats.timeouts else 0

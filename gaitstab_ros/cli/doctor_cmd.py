@@ -1,12 +1,99 @@
-"""``gaitstab doctor``: check the install, one pass/fail line per check; exit 0 only if all pass."""
+"""``gaitstab doctor``: check the install, one pass/fail line per check; exit 0 only if all pass.
+
+Config files are checked here before ``gaitstab_ros.checks`` validates them (:func:`check_config_files`):
+a YAML error is one line with the file, line and column; a params file must be readable by rcl (no list
+mixing integers and floats, ...), each of its sections must apply to a node we know (the nodes of
+``gaitstab_ros.checks.NODE_PARAM_SPECS`` and of the graph files next to it; wildcards count), with a
+did-you-mean for a misspelt one, and its values must pass the node's cross-parameter checks
+(``depth_min < depth_max`` and the like) as well as each parameter's own range.
+"""
 
 from __future__ import annotations
 
 import argparse
+import difflib
+from pathlib import Path
+from typing import Any, Callable
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--skip-dds", action="store_true", help="skip the DDS loopback check")
+
+
+def _cross_checks() -> dict[str, Callable[[dict[str, Any]], Any]]:
+    """Node name -> its cross-parameter check (raises ParameterError), as the node runs it at start-up."""
+    from gaitstab_ros.com import config as com_config
+    from gaitstab_ros.legs.config import LegTrackerConfig
+    from gaitstab_ros.stability import config as stability_config
+
+    return {"leg_tracker": LegTrackerConfig.from_values, "com_estimator": com_config.check,
+            "stability_predictor": stability_config.monitor_config}
+
+
+def _graph_node_names(files: list[Path]) -> set[str]:
+    """Fully qualified names of the nodes of the graph files among ``files`` (the ones that load)."""
+    from gaitstab_ros.launch import GraphError, load_graph
+    from gaitstab_ros.params import YamlFileError, read_yaml
+
+    names = set()
+    for f in files:
+        try:
+            doc = read_yaml(f, "config file")
+            if isinstance(doc, dict) and "graph" in doc:
+                graph = load_graph(f)
+                names |= {graph.fqn(n) for n in graph.nodes}
+        except (YamlFileError, GraphError):
+            continue  # reported by the file's own check
+    return names
+
+
+def check_config_file(path: Path, known: set[str]):
+    """One config file: YAML, then (for a params file) rcl's rules, sections against ``known`` node names
+    (fully qualified) and the nodes' cross-parameter checks, then ``gaitstab_ros.checks.check_config_file``."""
+    from gaitstab_ros import checks
+    from gaitstab_ros.params import (ParameterError, YamlFileError, check_params_file, load_params_file,
+                                     params_section_matches, read_yaml)
+
+    name = f"config {path.name}"
+    try:
+        doc = read_yaml(path, "config file")
+    except YamlFileError as exc:
+        return checks.CheckResult(name, False, str(exc))
+    if not isinstance(doc, dict) or "graph" in doc or "replay" in doc:
+        return checks.check_config_file(path)
+    try:
+        sections = [s for s, _ in check_params_file(path)]
+    except ParameterError as exc:
+        return checks.CheckResult(name, False, str(exc))
+    for section in sections:
+        if not any(params_section_matches(section, fqn) for fqn in known):
+            close = difflib.get_close_matches(section.strip("/"), sorted(k.strip("/") for k in known), n=1)
+            hint = f" (did you mean '/{close[0]}'?)" if close else ""
+            return checks.CheckResult(name, False, f"section '{section}' applies to no node we know{hint}; known: "
+                                                   f"{', '.join(sorted(known))}")
+    result = checks.check_config_file(path)
+    if not result.ok:
+        return result
+    cross = _cross_checks()
+    for node, check in cross.items():
+        if any(params_section_matches(section, f"/{node}") for section in sections):
+            try:
+                check(load_params_file(path, node, checks._specs(checks.NODE_PARAM_SPECS[node])))
+            except ParameterError as exc:
+                return checks.CheckResult(name, False, f"{path}: {exc}")
+    return result
+
+
+def check_config_files(config: Path | None = None):
+    """:func:`check_config_file` for every ``*.yaml`` in the config folder."""
+    from gaitstab_ros import checks, paths
+
+    config = paths.config_dir() if config is None else config
+    files = sorted(config.glob("*.yaml"))
+    if not files:
+        return [checks.CheckResult("config files", False, f"no *.yaml in {config}")]
+    known = {f"/{n}" for n in checks.NODE_PARAM_SPECS} | _graph_node_names(files)
+    return [check_config_file(f, known) for f in files]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -29,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
     emit([checks.check_message_sources(), checks.check_type_hashes()])
     if doctor is not None and not args.skip_dds:
         emit([doctor.check_dds_loopback()])
-    emit(checks.check_configs())
+    emit(check_config_files())
     emit(checks.check_models())
     failed = [r for r in results if not r.ok]
     print(f"doctor: {len(results) - len(failed)}/{len(results)} checks passed"

@@ -1,4 +1,10 @@
-"""``gaitstab replay IN_BAG --out OUT_BAG``: drive a live graph from a bag and record its outputs."""
+"""``gaitstab replay IN_BAG --out OUT_BAG``: drive a live graph from a bag and record its outputs.
+
+Everything that can be checked without a graph is checked before one starts (a one-line error, exit code
+2, nothing started): the contract and graph files, that every output path can be written
+(:func:`check_outputs`), and the input bag against the contract (``check_bag``: it opens, reads through, has
+the contract's inputs with their types).
+"""
 
 from __future__ import annotations
 
@@ -6,7 +12,9 @@ import argparse
 import dataclasses
 import json
 import os
+import tempfile
 from pathlib import Path
+from typing import Iterable
 
 from gaitstab_ros.cli import CliError
 from gaitstab_ros.paths import config_dir
@@ -26,6 +34,84 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--allow-timeouts", action="store_true", help="exit 0 even if lockstep waits timed out")
 
 
+# -- output paths ----------------------------------------------------------------------------------------
+def _cannot_write_in(folder: Path) -> str | None:
+    """Why no file can be created in the existing folder ``folder`` (None: one can). Tries it: permission
+    bits say nothing on read-only mounts, and root passes every permission check."""
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return f"cannot write in {folder}: permission denied"
+    try:
+        with tempfile.TemporaryFile(dir=folder, prefix=".gaitstab-write-check-"):
+            pass
+    except OSError as exc:
+        return f"cannot write in {folder}: {exc.strerror or exc}"
+    return None
+
+
+def _creatable(path: Path) -> str | None:
+    """Why ``path`` (which does not exist) cannot be created with its missing parent folders."""
+    ancestor = path.absolute().parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        return f"{ancestor} is not a folder"
+    return _cannot_write_in(ancestor)
+
+
+def output_problem(path: Path, kind: str) -> str | None:
+    """Why ``path`` cannot be written as an output of ``kind`` (None: it can be).
+
+    ``file``: a file written in place; ``folder``: a folder that files are written into; ``bag``: a bag folder
+    that the writer replaces (written beside it, then renamed): an existing folder that is not a bag is refused
+    rather than deleted."""
+    if kind not in ("file", "folder", "bag"):
+        raise ValueError(f"unknown output kind {kind!r}")
+    if not (path.exists() or path.is_symlink()):
+        return _creatable(path)
+    if kind == "file":
+        if path.is_dir():
+            return "is a folder, not a file"
+        return None if os.access(path, os.W_OK) else "is not writable"
+    if not path.is_dir():
+        return "exists and is not a folder"
+    if kind == "folder":
+        return _cannot_write_in(path)
+    if any(path.iterdir()) and not (path / "metadata.yaml").is_file():
+        return ("exists and is not a bag (no metadata.yaml); the output bag would replace it: choose another path "
+                "or remove it")
+    return _cannot_write_in(path.absolute().parent)
+
+
+def check_outputs(outputs: Iterable[tuple[str, Path | None, str]], inputs: Iterable[Path] = ()) -> None:
+    """Raise CliError (one line) unless every ``(option, path, kind)`` with a path can be written, and no
+    bag output would replace or lie inside an input."""
+    ins = [p.absolute().resolve() for p in inputs]
+    for option, path, kind in outputs:
+        if path is None:
+            continue
+        if kind == "bag":
+            out = path.absolute().resolve()
+            for src in ins:
+                if out == src or out in src.parents or src in out.parents:
+                    raise CliError(f"{option} {path}: would replace the input bag {src}")
+        problem = output_problem(path, kind)
+        if problem is not None:
+            raise CliError(f"{option} {path}: {problem}")
+
+
+def checked_bag(bag: Path, contract):
+    """The input bag checked against the contract (``check_bag``), or CliError with its one-line reason."""
+    from gaitstab_ros.bag import BagError
+    from gaitstab_ros.replay.contract import check_bag
+
+    if not bag.exists():
+        raise CliError(f"{bag}: no such bag")
+    try:
+        return check_bag(bag, contract)
+    except BagError as exc:
+        raise CliError(str(exc)) from None
+
+
 def run(args: argparse.Namespace) -> int:
     from gaitstab_ros.bag import BagError
     from gaitstab_ros.replay.contract import ContractError, load_contract
@@ -35,19 +121,25 @@ def run(args: argparse.Namespace) -> int:
         contract = load_contract(contract_path)
     except ContractError as exc:
         raise CliError(str(exc)) from None
-    if not args.bag.exists():
-        raise CliError(f"{args.bag}: no such bag")
+    if not args.rate > 0:
+        raise CliError(f"--rate must be positive, got {args.rate:g}")
+    graph = None
+    if args.graph is not None:
+        from gaitstab_ros.launch import GraphError, load_graph
+
+        try:
+            graph = dataclasses.replace(load_graph(args.graph), use_sim_time=True)
+        except GraphError as exc:
+            raise CliError(str(exc)) from None
+    check_outputs([("--out", args.out, "bag"), ("--summary-json", args.summary_json, "file")], [args.bag])
+    checked = checked_bag(args.bag, contract)
+    print(checked.line(), flush=True)
     from gaitstab_nodes.replay import Replayer, ReplayError  # rclpy only past this point
 
     supervisor = None
     try:
-        if args.graph is not None:
-            from gaitstab_ros.launch import GraphError, Supervisor, load_graph
-
-            try:
-                graph = dataclasses.replace(load_graph(args.graph), use_sim_time=True)
-            except GraphError as exc:
-                raise CliError(str(exc)) from None
+        if graph is not None:
+            from gaitstab_ros.launch import Supervisor
             from gaitstab_ros.launch.domain import claim_domain
 
             domain, chosen = claim_domain()  # rclpy reads it when the replayer starts, below
@@ -55,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
             supervisor = Supervisor(graph, env=dict(os.environ))
             supervisor.start()
         with Replayer(contract) as replayer:
-            stats = replayer.run(args.bag, args.out, mode=args.mode, rate=args.rate)
+            stats = replayer.run(args.bag, args.out, mode=args.mode, rate=args.rate, checked=checked)
     except (BagError, ReplayError) as exc:
         raise CliError(str(exc)) from None
     finally:

@@ -128,8 +128,34 @@ def load(path: Path | str | None = None, overrides: dict[str, Any] | None = None
     values = defaults() if path is None else load_params_file(path, NODE_NAME, PARAMS)
     if overrides:
         values = validate_all(PARAMS, {**values, **overrides})
-    tracker_config(values)  # cross-parameter checks
+    check(values)
     return values
+
+
+def _need(ok: bool, message: str) -> None:
+    if not ok:
+        raise ParameterError(message)
+
+
+def check(v: dict[str, Any]) -> None:
+    """Cross-parameter checks of validated com_estimator values (each range alone is checked by its spec);
+    raises ParameterError naming the parameters. Run by :func:`build_pipeline` (so by the node at start-up),
+    :func:`load` and ``gaitstab doctor``."""
+    _need(v["depth_min"] < v["depth_max"], f"parameter 'depth_min' = {v['depth_min']} must be below 'depth_max' = "
+          f"{v['depth_max']} (every depth reading would be a hole)")
+    window = (2 * v["depth_half_window"] + 1) ** 2
+    _need(v["depth_min_valid"] <= window, f"parameter 'depth_min_valid' = {v['depth_min_valid']} exceeds the "
+          f"{window} readings of the depth window (depth_half_window = {v['depth_half_window']}): no keypoint "
+          "would ever have a depth")
+    _need(v["torso_min_height"] < v["torso_max_height"], f"parameter 'torso_min_height' = {v['torso_min_height']} "
+          f"must be below 'torso_max_height' = {v['torso_max_height']} (every torso point would be dropped)")
+    for name in ("com_roi_x", "com_roi_y"):
+        lo, hi = v[name]
+        _need(lo < hi, f"parameter '{name}' = {list(v[name])} must be [min, max] with min < max")
+    _need(v["sync_tolerance"] < v["sync_max_age"], f"parameter 'sync_tolerance' = {v['sync_tolerance']} must be "
+          f"below 'sync_max_age' = {v['sync_max_age']} (frames would be dropped before they could pair)")
+    _need(v["time_jump_tolerance"] > v["max_measurement_delay"], f"parameter 'time_jump_tolerance' = "
+          f"{v['time_jump_tolerance']} must exceed 'max_measurement_delay' = {v['max_measurement_delay']}")
 
 
 def ukf_config(v: dict[str, Any]) -> UkfConfig:
@@ -140,9 +166,8 @@ def ukf_config(v: dict[str, Any]) -> UkfConfig:
 
 
 def tracker_config(v: dict[str, Any]) -> TrackerConfig:
-    if v["time_jump_tolerance"] <= v["max_measurement_delay"]:
-        raise ParameterError(f"parameter 'time_jump_tolerance' = {v['time_jump_tolerance']} must exceed "
-                             f"'max_measurement_delay' = {v['max_measurement_delay']}")
+    _need(v["time_jump_tolerance"] > v["max_measurement_delay"], f"parameter 'time_jump_tolerance' = "
+          f"{v['time_jump_tolerance']} must exceed 'max_measurement_delay' = {v['max_measurement_delay']}")
     return TrackerConfig(gate_chi2=v["gate_chi2"], max_consecutive_rejections=v["max_consecutive_rejections"],
                          prediction_horizon=v["prediction_horizon"], max_measurement_delay=v["max_measurement_delay"],
                          time_jump_tolerance=v["time_jump_tolerance"])
@@ -166,6 +191,7 @@ def measurer(v: dict[str, Any]) -> ComMeasurer:
 def build_pipeline(v: dict[str, Any] | None = None) -> ComPipeline:
     """A fresh pipeline from validated parameter values (defaults if None)."""
     v = defaults() if v is None else v
+    check(v)
     matcher = StampMatcher(tolerance_ns=int(v["sync_tolerance"] * NS_PER_S),
                            max_age_ns=int(v["sync_max_age"] * NS_PER_S))
     return ComPipeline(measurer(v), ComTracker(ukf_config(v), tracker_config(v)), matcher)

@@ -26,7 +26,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
+from gaitstab_ros.params import (ParameterError, YamlFileError, check_params_file, no_section_message,
+                                 params_section_matches, read_yaml)
 
 __all__ = ["Graph", "GraphError", "NodeSpec", "load_graph", "parse_graph", "params_section_matches"]
 
@@ -101,34 +102,12 @@ class Graph:
         return cmd
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """A SafeLoader that rejects duplicate mapping keys (PyYAML silently keeps the last one)."""
-
-
-def _construct_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
-    seen: set = set()
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node, deep=deep)
-        if key in seen:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key!r}", key_node.start_mark)
-        seen.add(key)
-    return loader.construct_mapping(node, deep=deep)
-
-
-_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-
-
 def _read_yaml(path: Path, what: str, where: str) -> Any:
     try:
-        with open(path, encoding="utf-8") as stream:  # a file object: YAML errors name the file
-            return yaml.load(stream, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
-    except OSError as exc:
-        place = f"{where}: " if where != str(path) else ""
-        raise GraphError(f"{place}cannot read {what} {path}: {exc.strerror or exc}") from None
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        detail = " ".join(str(exc).split())
-        raise GraphError(f"{path}: invalid YAML in {what}: {detail}") from None
+        return read_yaml(path, what)  # YAML errors: one line with the file, line and column
+    except YamlFileError as exc:
+        place = f"{where}: " if where != str(path) and str(exc).startswith("cannot read") else ""
+        raise GraphError(f"{place}{exc}") from None
 
 
 def load_graph(path: str | Path) -> Graph:
@@ -231,6 +210,7 @@ def parse_graph(data: Any, path: Path) -> Graph:
     if not isinstance(nodes, list) or not nodes:
         top.fail(f"must be a non-empty list of nodes, got {_kind(nodes)}", "nodes")
     specs: list[NodeSpec] = []
+    names = tuple(item["name"] for item in nodes if isinstance(item, dict) and isinstance(item.get("name"), str))
     for index, item in enumerate(nodes):
         label = f"nodes[{index}]"
         if isinstance(item, dict) and isinstance(item.get("name"), str):
@@ -238,7 +218,7 @@ def parse_graph(data: Any, path: Path) -> Graph:
         spec = _parse_node(_Checker(path, label, item, _NODE_KEYS), path.parent)
         if any(s.name == spec.name for s in specs):
             raise GraphError(f"{path}: {label}: duplicate node name {spec.name!r}")
-        _check_params(graph, spec, f"{path}: {label}")
+        _check_params(graph, spec, f"{path}: {label}", tuple(n for n in names if n != spec.name))
         specs.append(spec)
     return Graph(name=graph.name, nodes=tuple(specs), namespace=graph.namespace,
                  use_sim_time=graph.use_sim_time, path=path)
@@ -300,45 +280,17 @@ def _check_module(chk: _Checker, module: str, env: dict[str, str]) -> None:
         chk.fail(f"module not found: {module!r}", "module")
 
 
-def params_section_matches(key: str, fqn: str) -> bool:
-    """Whether a params-file top-level ``key`` applies to node ``fqn`` (rcl's rules: a missing leading '/'
-    is added, ``*`` matches one name token and ``**`` any number of them)."""
-    tokens = key.strip("/").split("/") if key.strip("/") else []
-    pattern = ""
-    for tok in tokens:
-        pattern += r"(?:/[^/]+)*" if tok == "**" else r"/[^/]+" if tok == "*" else "/" + re.escape(tok)
-    return re.fullmatch(pattern, fqn) is not None
-
-
-def _params_sections(file: Path, data: dict, prefix: str = "") -> list[str]:
-    """The node names a params file has ``ros__parameters`` for; nested mappings are namespaces."""
-    names = []
-    for key, section in data.items():
-        if not isinstance(key, str) or not key:
-            raise GraphError(f"{file}: node name {key!r} must be a non-empty string")
-        name = f"{prefix}/{key.strip('/')}" if prefix else key
-        if not isinstance(section, dict) or not section:
-            raise GraphError(f"{file}: {name!r} must map to 'ros__parameters' (a mapping), got {_kind(section)}")
-        if "ros__parameters" in section:
-            if set(section) != {"ros__parameters"} or not isinstance(section["ros__parameters"], dict):
-                raise GraphError(f"{file}: section {name!r} must contain only a 'ros__parameters' mapping")
-            names.append(name)
-        else:
-            names += _params_sections(file, section, name)
-    return names
-
-
-def _check_params(graph: Graph, node: NodeSpec, where: str) -> None:
-    """A params file must map node names to ``{ros__parameters: {...}}`` and have a section that applies
-    to this node: rclpy silently ignores sections that do not match its fully qualified name."""
+def _check_params(graph: Graph, node: NodeSpec, where: str, others: tuple[str, ...] = ()) -> None:
+    """A params file must map node names to ``{ros__parameters: {...}}`` (as rcl's parser needs them) and
+    have a section that applies to this node: rclpy silently ignores sections that do not match its fully
+    qualified name. ``others``: the graph's other nodes (a section for one of them is no misspelling)."""
     if node.params is None:
         return
-    data = _read_yaml(node.params, "params file", where)
     fqn = graph.fqn(node)
-    if not isinstance(data, dict) or not data:
-        raise GraphError(f"{node.params}: params file must map node names to 'ros__parameters' "
-                         f"(e.g. '{fqn}:' or '/**:'), got {_kind(data)}")
-    names = _params_sections(node.params, data)
+    try:
+        names = [name for name, _ in check_params_file(node.params)]
+    except ParameterError as exc:
+        raise GraphError(str(exc)) from None
     if not any(params_section_matches(name, fqn) for name in names):
-        raise GraphError(f"{where}: params file {node.params} has no section for node {fqn!r} "
-                         f"(sections: {', '.join(map(repr, names))}; use '{fqn}:' or '/**:')")
+        raise GraphError(f"{where}: " + no_section_message(
+            node.params, fqn, names, [f"{graph.namespace}/{o}" for o in others]))

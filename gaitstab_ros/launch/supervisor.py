@@ -4,10 +4,18 @@
 ``gaitstab launch`` runs: it also forwards SIGINT/SIGTERM/SIGHUP and blocks until the graph stops.
 
 Threads: one reader per child (re-emits its merged stdout/stderr as ``[node] line``) and one monitor that
-owns the processes after :meth:`Supervisor.start` - it notices deaths, respawns, and performs the stop. A
-stop request (from :meth:`~Supervisor.stop` or a signal handler) only sets a flag the monitor polls, so it is
-safe to make from a signal handler. The launcher's own lines are prefixed ``[gaitstab-launch]``, which no
-node can be called (``-`` is not allowed in ROS names).
+owns the processes - it starts them, notices deaths, respawns, and performs the stop. A stop request (from
+:meth:`~Supervisor.stop` or a signal handler) only sets a flag the monitor polls, so it is safe to make from a
+signal handler. The launcher's own lines are prefixed ``[gaitstab-launch]``, which no node can be called
+(``-`` is not allowed in ROS names).
+
+Lifetime: every node runs as ``python child.py LAUNCHER_PID <its command>`` (:mod:`.child`, in this
+folder), which sets the node's parent-death signal to SIGTERM before any of its code runs, so the nodes stop
+when the launcher dies, even by ``kill -9``. The kernel sends that signal when the *thread* that forked the
+node ends, which is why the monitor thread (alive until the graph has stopped) does every fork, the first
+ones included. It forks with SIGINT and SIGTERM blocked (they stay blocked in that thread only; the main
+thread still gets them), and the child unblocks them once its start-up handler is in place: a stop at any
+moment of a node's start-up is a clean exit 0, never a traceback.
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ import time
 import weakref
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from gaitstab_ros.launch.graph import Graph, NodeSpec
 
@@ -30,6 +39,8 @@ __all__ = ["LAUNCHER", "Backoff", "Supervisor", "describe_exit", "run_graph"]
 LAUNCHER = "gaitstab-launch"
 _POLL_S = 0.02
 _RUNNING: weakref.WeakSet = weakref.WeakSet()  # started, not yet stopped: stopped at interpreter exit
+CHILD = Path(__file__).with_name("child.py")  # every node's first code: parent-death signal, start-up stop
+_BLOCKED_IN_CHILDREN = {signal.SIGINT, signal.SIGTERM}  # until the child's start-up handler is installed
 
 
 @atexit.register
@@ -105,6 +116,8 @@ class Supervisor:
         self._lock = threading.Lock()  # guards _Child.proc for pids()
         self._log_lock = threading.Lock()
         self._monitor: threading.Thread | None = None
+        self._started = threading.Event()  # the monitor has forked the first processes
+        self._start_error: BaseException | None = None
         self._done = threading.Event()
         self._stop_requested = False  # plain attributes: set from signal handlers
         self._stop_reason = "stop requested"
@@ -114,16 +127,20 @@ class Supervisor:
 
     # ----------------------------------------------------------------- public API
     def start(self) -> Supervisor:
-        """Start every node and the monitor thread; returns ``self``."""
+        """Start the monitor thread and, from it, every node; returns ``self`` once all have been forked
+        (the nodes are starting then, not necessarily ready). A stop requested meanwhile forks no more."""
         if self._monitor is not None:
             raise RuntimeError("Supervisor.start() called twice")
         where = f" from {self.graph.path}" if self.graph.path else ""
         self._emit(f"[{LAUNCHER}] launching graph '{self.graph.name}' ({len(self._children)} nodes){where}")
-        for child in self._children:
-            self._spawn(child, first=True)
         self._monitor = threading.Thread(target=self._run_monitor, name="gaitstab-launch-monitor", daemon=True)
-        self._monitor.start()
         _RUNNING.add(self)
+        self._monitor.start()
+        while not self._started.wait(0.2):  # short waits: signal handlers run in between
+            pass
+        if self._start_error is not None:  # a bug rather than a node that cannot start (that is logged)
+            self._done.wait()
+            raise self._start_error
         return self
 
     def pids(self) -> dict[str, int]:
@@ -201,13 +218,14 @@ class Supervisor:
         self._emit(f"[{LAUNCHER}] {msg}")
 
     def _spawn(self, child: _Child, first: bool = False) -> None:
+        """Fork ``child``'s node; only from the monitor thread (its death is the nodes' parent death)."""
         spec = child.spec
         cmd = self.graph.command(spec, python=self._python)
         env = {**self._env, "PYTHONUNBUFFERED": "1", **spec.env}
         child.respawn_at = None
         try:
-            proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                    stderr=subprocess.STDOUT, env=env, process_group=0)
+            proc = subprocess.Popen([cmd[0], str(CHILD), str(os.getpid()), *cmd[1:]], stdin=subprocess.DEVNULL,
+                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env, process_group=0)
         except OSError as exc:
             self._note(f"cannot start node '{spec.name}': {exc}")
             child.started_at = time.monotonic()
@@ -221,7 +239,7 @@ class Supervisor:
             child.proc, child.reader = proc, reader
         reader.start()
         self._note(f"started node '{spec.name}' (pid {proc.pid})")
-        if first:
+        if first:  # the node's own command (what runs it by hand); the launcher runs it through child.py
             self._note(f"command of '{spec.name}': {shlex.join(cmd)}")
 
     def _read(self, name: str, stream) -> None:
@@ -267,6 +285,18 @@ class Supervisor:
     def _run_monitor(self) -> None:
         code = 1
         try:
+            if hasattr(signal, "pthread_sigmask"):  # this thread only; inherited by every fork from it
+                signal.pthread_sigmask(signal.SIG_BLOCK, _BLOCKED_IN_CHILDREN)
+            try:
+                for child in self._children:
+                    if self._stop_requested:  # e.g. Ctrl-C while the first nodes start
+                        break
+                    self._spawn(child, first=True)
+            except BaseException as exc:  # noqa: BLE001 - handed to start(), after stopping what runs
+                self._start_error = exc
+                self.request_stop(reason=f"start failed: {exc!r}")
+            finally:
+                self._started.set()
             reason = self._supervise()
             self._shutdown(reason)
             if self._failed is not None:

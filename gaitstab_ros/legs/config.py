@@ -282,6 +282,16 @@ class LegTrackerConfig:
             raise ParameterError("leg_width_min must not exceed leg_width_max")
         if not self.min_leg_separation < self.max_leg_separation:
             raise ParameterError("min_leg_separation must be below max_leg_separation")
+        if not self.min_leg_separation < self.max_lateral_separation:
+            raise ParameterError("min_leg_separation must be below max_lateral_separation (no leg pair could start "
+                                 "a track)")
+        # the start region (a disc round user_x, user_y) must reach into the region of interest, or no track starts
+        gap_x = max(self.roi_x_min - self.user_x, 0.0, self.user_x - self.roi_x_max)
+        gap_y = max(self.roi_y_min - self.user_y, 0.0, self.user_y - self.roi_y_max)
+        if not math.hypot(gap_x, gap_y) < self.user_start_radius:
+            raise ParameterError(f"the start region (user_start_radius {self.user_start_radius} m round user_x, "
+                                 f"user_y = {self.user_x}, {self.user_y}) lies outside the region of interest "
+                                 "(roi_x_min..roi_x_max, roi_y_min..roi_y_max): no track could start")
         rows = np.asarray(self.transition_matrix, float).reshape(4, 4).sum(axis=1)
         if not np.allclose(rows, 1.0, atol=1e-6):
             raise ParameterError(f"transition_matrix rows must sum to 1, got {np.round(rows, 6).tolist()}")

@@ -8,13 +8,20 @@ Example (``config/replay.yaml``)::
       discovery_timeout: 30.0   # [s] wait for the graph's publishers/subscribers to appear
       inputs:
         - topic: /scan
+          type: sensor_msgs/msg/LaserScan   # optional: default from DEFAULT_INPUT_TYPES (the topic contract)
           expect: {/gait_state: 1, /fall_risk: 1}
         - topic: /body_keypoints
       outputs:
         - {topic: /gait_state, type: gaitstab_msgs/msg/GaitState}
         - {topic: /fall_risk, type: gaitstab_msgs/msg/FallRisk, qos: reliable}
 
-Unknown keys are errors. Topic names are absolute.
+Unknown keys are errors. Topic names are absolute. An input's ``type`` is what the bag must carry on it;
+without one, the README's topic contract (:data:`DEFAULT_INPUT_TYPES`) gives it for the graph's own inputs.
+
+:func:`check_bag` is what a replay checks of its input bag before any graph starts: it opens, it is read
+through once (truncated or corrupt data fail here, not mid-replay), each input topic holds as many messages as
+the bag's index says, every input that drives outputs (``expect``) is there with messages, and each input
+topic has the type the contract expects.
 """
 
 from __future__ import annotations
@@ -22,7 +29,16 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
+# The graph's inputs and their types (README, "Topic contract"): the default of an input's ``type``.
+DEFAULT_INPUT_TYPES: dict[str, str] = {
+    "/scan": "sensor_msgs/msg/LaserScan",
+    "/camera/color/image_raw": "sensor_msgs/msg/Image",
+    "/camera/depth/image_raw": "sensor_msgs/msg/Image",
+    "/camera/depth/camera_info": "sensor_msgs/msg/CameraInfo",
+    "/body_keypoints": "gaitstab_msgs/msg/BodyKeypoints",
+    "/gait_state": "gaitstab_msgs/msg/GaitState",
+    "/com_state": "gaitstab_msgs/msg/CenterOfMass",
+}
 
 QOS_CHOICES = ("reliable", "sensor_data")
 
@@ -35,6 +51,7 @@ class ContractError(ValueError):
 class InputSpec:
     topic: str
     expect: dict[str, int] = field(default_factory=dict)  # output topic -> messages per input message
+    msgtype: str | None = None  # the type the bag must carry on this topic (None: not checked)
 
 
 @dataclass(frozen=True)
@@ -60,6 +77,12 @@ class ReplayContract:
         return [o.topic for o in self.outputs]
 
 
+def _msgtype(value: object, where: str, source: str) -> str:
+    if not isinstance(value, str) or value.count("/") != 2 or not all(value.split("/")):
+        raise ContractError(f"{source}: {where}: 'type' must be a full type name like pkg/msg/Type, got {value!r}")
+    return value
+
+
 def _check_keys(where: str, mapping: dict, allowed: set[str], source: str) -> None:
     if not isinstance(mapping, dict):
         raise ContractError(f"{source}: {where} must be a mapping")
@@ -82,8 +105,7 @@ def parse_contract(doc: dict, source: str = "<contract>") -> ReplayContract:
     for i, o in enumerate(body.get("outputs") or []):
         where = f"replay.outputs[{i}]"
         _check_keys(where, o, {"topic", "type", "qos"}, source)
-        if "type" not in o or not isinstance(o["type"], str) or o["type"].count("/") != 2:
-            raise ContractError(f"{source}: {where}: 'type' must be a full type name like pkg/msg/Type")
+        _msgtype(o.get("type"), where, source)
         qos = o.get("qos", "reliable")
         if qos not in QOS_CHOICES:
             raise ContractError(f"{source}: {where}: qos must be one of {QOS_CHOICES}, got {qos!r}")
@@ -94,7 +116,7 @@ def parse_contract(doc: dict, source: str = "<contract>") -> ReplayContract:
     inputs = []
     for i, spec in enumerate(body.get("inputs") or []):
         where = f"replay.inputs[{i}]"
-        _check_keys(where, spec, {"topic", "expect"}, source)
+        _check_keys(where, spec, {"topic", "type", "expect"}, source)
         expect_raw = spec.get("expect") or {}
         if isinstance(expect_raw, list):
             expect_raw = {t: 1 for t in expect_raw}
@@ -108,7 +130,11 @@ def parse_contract(doc: dict, source: str = "<contract>") -> ReplayContract:
             if not isinstance(n, int) or isinstance(n, bool) or n < 1:
                 raise ContractError(f"{source}: {where}.expect[{t}] must be a positive integer")
             expect[t] = n
-        inputs.append(InputSpec(_topic(spec.get("topic"), where, source), expect))
+        topic = _topic(spec.get("topic"), where, source)
+        msgtype = _msgtype(spec["type"], where, source) if "type" in spec else DEFAULT_INPUT_TYPES.get(topic)
+        if any(i.topic == topic for i in inputs):
+            raise ContractError(f"{source}: replay.inputs lists {topic} twice")
+        inputs.append(InputSpec(topic, expect, msgtype))
     if not inputs:
         raise ContractError(f"{source}: replay.inputs is empty")
     timeout = body.get("timeout", 2.0)
@@ -120,9 +146,75 @@ def parse_contract(doc: dict, source: str = "<contract>") -> ReplayContract:
 
 
 def load_contract(path: Path | str) -> ReplayContract:
+    from gaitstab_ros.params import YamlFileError, read_yaml
+
     path = Path(path)
     try:
-        doc = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise ContractError(f"cannot read replay contract {path}: {exc}") from None
+        doc = read_yaml(path, "replay contract")
+    except YamlFileError as exc:
+        raise ContractError(str(exc)) from None
     return parse_contract(doc or {}, str(path))
+
+
+# -- the input bag against the contract -----------------------------------------------------------------
+@dataclass(frozen=True)
+class BagCheck:
+    """What :func:`check_bag` found: the inputs to publish (topic -> type) and their message counts."""
+
+    path: Path
+    input_types: dict[str, str]
+    counts: dict[str, int]
+    absent: tuple[str, ...] = ()  # contract inputs that drive no outputs and are not in the bag
+
+    def line(self) -> str:
+        text = f"checked {self.path}: " + ", ".join(f"{self.counts[t]} {t}" for t in self.input_types)
+        return text + (f" (not in the bag: {', '.join(self.absent)})" if self.absent else "")
+
+
+def check_bag(path: Path | str, contract: ReplayContract, *, read_through: bool = True) -> BagCheck:
+    """Check a replay's input bag against ``contract`` before anything starts; raises BagError (one line).
+
+    The bag must open, hold at least one message, hold every input that drives outputs (``expect``) with
+    messages, carry each input with the contract's type, and (``read_through``) read through once with each
+    input's count matching the bag's index, every input's first message decoding."""
+    from gaitstab_ros.bag import BagError, BagReader
+
+    path = Path(path)
+    where = f" ({contract.source})" if contract.source else ""
+    with BagReader(path) as bag:
+        topics = bag.topics()
+        if sum(t.count for t in topics.values()) == 0:
+            raise BagError(path, "the bag is empty (no messages)")
+        present = {i.topic: topics[i.topic] for i in contract.inputs if i.topic in topics and topics[i.topic].count}
+        if not present:
+            raise BagError(path, f"none of the replay contract's input topics{where} "
+                           f"({', '.join(i.topic for i in contract.inputs)}) has messages in the bag (it has: "
+                           f"{', '.join(sorted(topics)) or 'no topics'})")
+        driving = [i.topic for i in contract.inputs if i.expect and i.topic not in present]
+        if driving:
+            raise BagError(path, f"no messages on {', '.join(driving)}: the replay contract{where} waits for the "
+                           "graph's outputs to each of its messages")
+        for spec in contract.inputs:
+            info = present.get(spec.topic)
+            if info is not None and spec.msgtype is not None and info.msgtype != spec.msgtype:
+                raise BagError(path, f"topic {spec.topic}: the bag has {info.msgtype}, the replay contract{where} "
+                               f"expects {spec.msgtype}")
+        input_types = {t: info.msgtype for t, info in present.items()}
+        stale = bag.stale_definitions(input_types)
+        if stale:  # raw CDR of another definition would not decode in the nodes: say so before starting
+            raise BagError(path, f"{', '.join(stale)} recorded with another definition than this gaitstab's "
+                           "msg_defs/ (an older release; e.g. GaitState and CenterOfMass gained session_id): "
+                           "replay the sensor topics instead, or re-record")
+        counts = {t: info.count for t, info in present.items()}
+        if read_through:
+            seen = dict.fromkeys(input_types, 0)
+            for raw in bag.messages(list(input_types)):  # a truncated or corrupt chunk raises BagError here
+                if seen[raw.topic] == 0:
+                    bag.deserialize(raw)
+                seen[raw.topic] += 1
+            short = [f"{t} has {seen[t]} of the {counts[t]} messages its index lists" for t in input_types
+                     if seen[t] != counts[t]]
+            if short:
+                raise BagError(path, f"the bag is truncated or its index is wrong: {'; '.join(short)}")
+        absent = tuple(i.topic for i in contract.inputs if i.topic not in present)
+    return BagCheck(path, input_types, counts, absent)

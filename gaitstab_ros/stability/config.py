@@ -54,7 +54,9 @@ HEARTBEAT_CHECKS_PER_PERIOD = 4  # the node's heartbeat timer runs this many tim
 
 
 def monitor_config(values: dict) -> MonitorConfig:
-    """The monitor's configuration from validated parameters; cross-parameter checks raise ParameterError."""
+    """The monitor's configuration from validated parameters; cross-parameter checks raise ParameterError
+    (on_threshold >= off_threshold, heartbeat_period within max_input_age and the deadline, pair_timeout below
+    max_input_age). Run by the node at start-up and by ``gaitstab doctor``."""
     from gaitstab_ros.params import ParameterError
 
     cfg = MonitorConfig(on_threshold=values["on_threshold"], off_threshold=values["off_threshold"],
@@ -67,6 +69,10 @@ def monitor_config(values: dict) -> MonitorConfig:
         cfg.check()
     except ValueError as exc:
         raise ParameterError(str(exc)) from None
+    if not values["pair_timeout"] < values["max_input_age"]:
+        raise ParameterError(f"parameter 'pair_timeout' = {values['pair_timeout']} must be below 'max_input_age' = "
+                             f"{values['max_input_age']} (a gait_state waiting that long for its com_state would be "
+                             "stale when decided)")
     worst_silence = values["heartbeat_period"] * (1 + 1 / HEARTBEAT_CHECKS_PER_PERIOD)
     if worst_silence >= values["deadline"]:
         raise ParameterError(f"heartbeat_period {values['heartbeat_period']} s can leave {worst_silence:.3f} s of "

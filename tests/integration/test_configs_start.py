@@ -30,7 +30,7 @@ NODES = {
     "pose_detector": ("gaitstab_nodes.pose_detector_node", "/body_keypoints"),
 }
 # config files that are not node parameters, and how they are covered
-GRAPH = "graph.yaml"  # `gaitstab launch config/graph.yaml`: started below as such
+GRAPHS = ("graph.yaml", "graph_with_detector.yaml")  # `gaitstab launch config/<graph>`: started below as such
 REPLAY_CONTRACT = "replay.yaml"  # a replay contract: read by `gaitstab replay`, no process of its own
 
 
@@ -50,7 +50,7 @@ def _configs() -> list[str]:
 def test_every_config_file_is_known_here():
     for name in _configs():
         node = _params_file_node(CONFIG / name)
-        assert node in NODES or name in (GRAPH, REPLAY_CONTRACT), \
+        assert node in NODES or name in (*GRAPHS, REPLAY_CONTRACT), \
             f"config/{name}: neither a params file of {sorted(NODES)} nor a known non-params config"
 
 
@@ -80,14 +80,18 @@ def test_params_file_starts_its_node(name, ros_env):
     assert "Traceback" not in log and "cannot start" not in log, log
 
 
-def test_graph_starts_all_its_nodes_through_the_launcher(ros_env):
+@pytest.mark.parametrize("graph_file", GRAPHS)
+def test_graph_starts_all_its_nodes_through_the_launcher(ros_env, graph_file):
+    from gaitstab_ros.com.mediapipe_backend import mediapipe_available
     from gaitstab_ros.launch import load_graph
 
-    graph = load_graph(CONFIG / GRAPH)
+    graph = load_graph(CONFIG / graph_file)
     names = [n.name for n in graph.nodes]
     assert set(names) <= set(NODES) and names
-    proc = subprocess.Popen([sys.executable, "-m", "gaitstab_ros.cli", "launch", str(CONFIG / GRAPH)], env=ros_env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    if "pose_detector" in names and not mediapipe_available():
+        pytest.skip(f"MediaPipe is not installed: the pose_detector of config/{graph_file} cannot start")
+    proc = subprocess.Popen([sys.executable, "-m", "gaitstab_ros.cli", "launch", str(CONFIG / graph_file)],
+                            env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         with RosClient("test_graph_client") as c:
             for name in names:

@@ -385,3 +385,174 @@ def test_echo_nodes_work_over_dds(supervise, ros_env):
     finally:
         rclpy.try_shutdown(context=context)
     assert sup.stop() == 0
+
+
+# ----------------------------------------------------------------------------- lifetime (issue 16, item 5)
+# Every node runs through gaitstab_ros/launch/child.py: SIGTERM when the launcher dies (parent-death signal),
+# and a stop at any moment of its start-up is exit code 0 without a traceback.
+CONFIG_GRAPH = Path(__file__).resolve().parents[2] / "config" / "graph.yaml"
+REAL_NODES = ("leg_tracker", "com_estimator", "stability_predictor")
+GONE_S = 5.0  # kill -9 of the launcher -> every node gone
+
+
+def node_log_line(name: str) -> str:
+    """A regex for the first rclpy log line of node ``name``: rclpy is up and the node has been built."""
+    return rf"^\[{name}\] \[(INFO|WARN)\] \[[\d.]+\] \[{name}\]: "
+
+
+def proc_maps(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return ""
+
+
+def blocked_signals(pid: int) -> int:
+    """The process's blocked-signal mask (SigBlk in /proc/PID/status), 0 if it is gone."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return 0
+    return int(re.search(r"^SigBlk:\s*([0-9a-f]+)", status, re.M)[1], 16)
+
+
+def exit_line(name: str) -> str:
+    return rf"^\[{LAUNCHER}\] node '{name}' \(pid \d+\) (exited with code -?\d+|was killed by \w+)"
+
+
+def one_shot(graph):
+    """``graph`` with every node neither respawned nor required, so one that stops is simply left stopped."""
+    return replace(graph, nodes=tuple(replace(n, respawn=False, required=False) for n in graph.nodes))
+
+
+def script_graph(tmp_path: Path, name: str, source: str) -> Path:
+    """A one-node graph file running ``source`` as the script of node ``name``."""
+    script = tmp_path / f"{name}.py"
+    script.write_text(source)
+    path = tmp_path / f"graph_{name}.yaml"
+    path.write_text(yaml.safe_dump({"graph": {"name": "tmp"}, "nodes": [{"name": name, "executable": str(script)}]}))
+    return path
+
+
+# a module-level import that takes long (torch on a loaded machine): the node is stopped in the middle of it
+SLOW_IMPORT = """\
+import time
+print("importing", flush=True)
+deadline = time.monotonic() + 60
+while time.monotonic() < deadline:
+    time.sleep(0.01)
+import rclpy
+"""
+# a node whose construction (declaring parameters, loading a model) takes long, under the project's runner
+SLOW_BUILD = """\
+import time
+from gaitstab_nodes.runner import run_node
+
+def factory():
+    print("building", flush=True)
+    time.sleep(60)
+
+raise SystemExit(run_node(factory, "slow"))
+"""
+
+
+@pytest.mark.dds
+@pytest.mark.timeout(150)
+@pytest.mark.parametrize("graph, moment", [(FIXTURES / "graph_echo.yaml", "running"), (CONFIG_GRAPH, "starting"),
+                                           (CONFIG_GRAPH, "running")], ids=["echo-running", "real-starting",
+                                                                            "real-running"])
+def test_cli_kill_9_of_the_launcher_takes_every_node_with_it(launch, graph, moment):
+    proc, lines = launch(graph)
+    names = [n.name for n in load_graph(graph).nodes]
+    for name in names:
+        lines.wait_for(rf"^\[{LAUNCHER}\] started node '{name}'")
+        if moment == "running":  # up: rclpy initialised, node built (waited on one after the other)
+            lines.wait_for(node_log_line(name) if graph == CONFIG_GRAPH else rf"^\[{name}\] .*ready", timeout=90)
+    pids = [ps[0] for ps in lines.started().values()]
+    assert len(pids) == len(names) and all(pid_alive(p) for p in pids), lines.text()
+
+    proc.kill()  # kill -9: no handler runs, nothing is forwarded
+    t0 = time.monotonic()
+    assert proc.wait(timeout=10) == -signal.SIGKILL
+    wait_until(lambda: not any(pid_alive(p) for p in pids), timeout=GONE_S,
+               what=f"every node of {graph.name} gone after kill -9 of the launcher ({moment})")
+    print(f"kill -9 of the launcher ({graph.name}, nodes {moment}) -> all {len(pids)} nodes gone in "
+          f"{time.monotonic() - t0:.2f} s")
+
+
+@pytest.mark.dds
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("graph, after", [(FIXTURES / "graph_echo.yaml", "first fork"),
+                                          (CONFIG_GRAPH, "every fork")], ids=["echo-first-fork", "real-every-fork"])
+def test_cli_sigint_while_the_nodes_start_is_a_clean_stop(launch, graph, after):
+    proc, lines = launch(graph)
+    names = [n.name for n in load_graph(graph).nodes]
+    for name in names[: 1 if after == "first fork" else None]:
+        lines.wait_for(rf"^\[{LAUNCHER}\] started node '{name}'")
+    proc.send_signal(signal.SIGINT)
+    rc = proc.wait(timeout=15)
+    text = lines.text()
+    assert rc == 0 and "Traceback" not in text, text
+    lines.wait_for(rf"^\[{LAUNCHER}\] graph '\w+' stopped, exit code 0")
+    started = lines.started()
+    assert all(re.search(rf"node '{n}' \(pid {ps[0]}\) exited with code 0", text) for n, ps in started.items()), text
+    assert not any(pid_alive(p) for ps in started.values() for p in ps)
+
+
+@pytest.mark.dds
+@pytest.mark.timeout(90)
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("phase", ["fork", "imports", "build"])
+def test_a_node_stopped_during_its_start_exits_zero_without_traceback(supervise, tmp_path, phase, sig):
+    """``fork``: right after the launcher forked it (the interpreter itself is starting); ``imports``: in the
+    middle of a slow module-level import; ``build``: while run_node builds the node (parameters, model)."""
+    source = {"fork": (FIXTURES / "echo_node.py").read_text(), "imports": SLOW_IMPORT, "build": SLOW_BUILD}[phase]
+    sup, lines = supervise(load_graph(script_graph(tmp_path, "slow", source)))
+    pid = sup.pids()["slow"]
+    if phase != "fork":
+        lines.wait_for(rf"^\[slow\] {'importing' if phase == 'imports' else 'building'}$")
+    blocked = bool(blocked_signals(pid) & (1 << (sig - 1)))  # still before child.py's handler (fork only)
+    t0 = time.monotonic()
+    os.kill(pid, sig)
+    lines.wait_for(exit_line("slow"))
+    print(f"{sig.name} during {phase}{' (still blocked)' if blocked else ''}: the node exited in "
+          f"{time.monotonic() - t0:.2f} s")
+    text = lines.text()
+    assert sup.exit_codes()["slow"] == [0], text
+    assert "Traceback" not in text and "Error" not in text, text
+    assert sup.wait(timeout=5) == 0  # the only node ended with 0 by itself: the graph is over, exit code 0
+
+
+@pytest.mark.dds
+@pytest.mark.timeout(150)
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_real_nodes_stopped_while_importing_exit_zero_without_traceback(supervise, sig):
+    """Each node of config/graph.yaml gets the signal as soon as numpy is loaded in it: its module-level
+    imports (numpy, rclpy, the messages, the core) are then running."""
+    sup, lines = supervise(one_shot(load_graph(CONFIG_GRAPH)))
+    pids = sup.pids()
+    assert set(pids) == set(REAL_NODES)
+    phases = {}
+    pending = dict(pids)
+    deadline = time.monotonic() + 60
+    while pending and time.monotonic() < deadline:
+        for name, pid in list(pending.items()):
+            maps = proc_maps(pid)
+            if not pid_alive(pid):  # fails the exit-code check below, with its log
+                phases[name] = "exited before the signal"
+            elif "numpy" in maps:
+                phases[name] = "node built" if lines.times(node_log_line(name)) else \
+                    "rclpy loaded" if "_rclpy_pybind11" in maps else "before rclpy"
+                os.kill(pid, sig)
+            else:
+                continue
+            del pending[name]
+        time.sleep(0.005)
+    assert not pending, f"numpy never loaded in {sorted(pending)}; log:\n{lines.text()}"
+    for name in REAL_NODES:
+        lines.wait_for(exit_line(name))
+    print(f"{sig.name} while importing, at: {phases}")
+    text = lines.text()
+    assert sup.exit_codes() == {name: [0] for name in REAL_NODES}, text
+    assert "Traceback" not in text, text
+    assert sup.wait(timeout=5) == 0

@@ -53,8 +53,15 @@ def test_importing_the_core_does_not_load_rclpy():
     assert out.strip() == "False"
 
 
-def test_console_entry_point():
-    assert _pyproject()["project"]["scripts"] == {"gaitstab": "gaitstab_ros.cli:main"}
+def test_console_entry_points():
+    """`gaitstab`, and one per node running its module's main (tests/unit/test_ros_surface.py: ros2 run)."""
+    assert _pyproject()["project"]["scripts"] == {
+        "gaitstab": "gaitstab_ros.cli:main",
+        "gaitstab-leg-tracker": "gaitstab_nodes.leg_tracker_node:main",
+        "gaitstab-com-estimator": "gaitstab_nodes.com_estimator_node:main",
+        "gaitstab-pose-detector": "gaitstab_nodes.pose_detector_node:main",
+        "gaitstab-stability-predictor": "gaitstab_nodes.stability_node:main",
+    }
     res = subprocess.run([sys.executable, "-m", "gaitstab_ros.cli", "--help"], capture_output=True, text=True)
     assert res.returncode == 0
     for sub in ("launch", "replay", "doctor"):
