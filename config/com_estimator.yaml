@@ -52,3 +52,6 @@
     prediction_horizon: 1.0
     max_measurement_delay: 0.5
     time_jump_tolerance: 1.0
+    # -- diagnostics: inputs older than this when they arrive are late; dropped ones are gaps in the stamps
+    max_input_delay: 0.1
+    diagnostics_period: 1.0

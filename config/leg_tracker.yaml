@@ -142,3 +142,5 @@
     roi_warn_after: 3.0
     # period of the /diagnostics status (scans, invalid scans, frames, ROI, tracks) [s] (0.05..60)
     diagnostics_period: 1.0
+    # a scan whose stamp is older than this on the node clock when it reaches the node is counted late on /diagnostics (dropped scans are counted from gaps in the stamps); more than 1 late or dropped per second: a WARN [s] (0.001..60)
+    max_input_delay: 0.1

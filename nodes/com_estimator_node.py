@@ -11,6 +11,12 @@ file only converts messages (``gaitstab_nodes.convert``) and never dies on input
 cannot be used is counted and logged (throttled). Parameters: ``gaitstab_ros.com.config.PARAMS``
 (``config/com_estimator.yaml``); a bad one stops start-up with a message (exit code 2).
 
+Publishes ``diagnostics`` (diagnostic_msgs/DiagnosticArray, status "com_estimator: inputs") every
+``diagnostics_period``: per input stream (gait_state, depth images, body_keypoints) the inputs received, dropped
+(gaps in their stamps) and late (older than ``max_input_delay`` on the node clock when the callback starts), as
+counts and rates, and the pipeline's counters; WARN while a stream drops or is late more than once a second, or
+stops (the logic: :mod:`gaitstab_ros.com.input_health`).
+
 Run: ``python -m gaitstab_nodes.com_estimator_node --ros-args --params-file config/com_estimator.yaml``
 (without the leg tracker: ``-r gait_state:=/ground_truth/gait_state`` on a simulated bag).
 """
@@ -27,6 +33,7 @@ import sys
 if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
     signal.signal(signal.SIGINT, lambda *_: sys.exit(0))
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image
@@ -38,8 +45,10 @@ from gaitstab_nodes.params import declare_parameters
 from gaitstab_nodes.qos import STATE_QOS
 from gaitstab_nodes.runner import StartupError, run_node
 from gaitstab_ros.com.config import NODE_NAME, PARAMS, build_pipeline
+from gaitstab_ros.com.input_health import ComInputHealth
 from gaitstab_ros.com.types import ComEstimate, ComStatus
 from gaitstab_ros.params import ParameterError
+from gaitstab_ros.stamps import stamp_seconds
 
 _LOG_EVERY = 2000  # estimates between counter summaries in the log (50 s at 40 Hz)
 
@@ -55,18 +64,32 @@ class ComEstimatorNode(Node):
         self.frame_id = self.values["base_frame"]
         self.session_id = new_session_id()  # in every com_state: consumers see a restart
         self.pub = self.create_publisher(CenterOfMass, "com_state", STATE_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
+        self.health = ComInputHealth(self.values["max_input_delay"], stale_after=self.values["prediction_horizon"])
         # camera subscriptions first: when several callbacks are ready at once, rclpy serves them in this order,
         # so a detection is fused before the gait_state that follows it
         self.create_subscription(CameraInfo, "camera/depth/camera_info", self.on_camera_info, qos_profile_sensor_data)
         self.create_subscription(Image, "camera/depth/image_raw", self.on_depth, qos_profile_sensor_data)
         self.create_subscription(BodyKeypoints, "body_keypoints", self.on_keypoints, qos_profile_sensor_data)
         self.create_subscription(GaitState, "gait_state", self.on_gait_state, STATE_QOS)
+        self.create_timer(self.values["diagnostics_period"], self.on_diagnostics)
         v = self.values
         self.get_logger().info(
             f"CoM UKF '{v['motion_model']}' (sigma_v {v['sigma_v']} m/s, sigma_omega {v['sigma_omega']} rad/s, "
             f"obs sigma {v['obs_sigma']} m); camera at {v['camera_position']} m, rpy {v['camera_rpy']} rad in "
             f"{self.frame_id}; predicting through camera gaps up to {v['prediction_horizon']} s (then STALE); "
             f"session {self.session_id}")
+
+    def _now(self) -> float:
+        """The node clock [s] (simulated time under replay)."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _timed(self, stream: str, msg) -> None:
+        """Count one input's timing (at the start of its callback: its delay is what it waited for)."""
+        try:
+            self.health.update(stream, stamp_seconds(msg.header.stamp), self._now())
+        except Exception as exc:  # noqa: BLE001 - diagnostics must not take the estimator down
+            self._warn(f"{stream} timing", exc)
 
     def _warn(self, what: str, exc: Exception) -> None:
         self.get_logger().warning(f"{what} rejected: {type(exc).__name__}: {exc}", throttle_duration_sec=5.0)
@@ -79,6 +102,7 @@ class ComEstimatorNode(Node):
             self._warn("camera_info", exc)
 
     def on_depth(self, msg: Image) -> None:
+        self._timed("depth images", msg)
         try:
             self.pipeline.add_depth(depth_from_msg(msg))
         except Exception as exc:  # noqa: BLE001
@@ -86,6 +110,7 @@ class ComEstimatorNode(Node):
             self._warn("depth image", exc)
 
     def on_keypoints(self, msg: BodyKeypoints) -> None:
+        self._timed("body_keypoints", msg)
         try:
             self.pipeline.add_keypoints(keypoints_from_msg(msg))
         except Exception as exc:  # noqa: BLE001
@@ -93,6 +118,7 @@ class ComEstimatorNode(Node):
             self._warn("body_keypoints", exc)
 
     def on_gait_state(self, msg: GaitState) -> None:
+        self._timed("gait_state", msg)
         try:
             est = self.pipeline.estimate(stamp_ns(msg.header.stamp))
         except Exception as exc:  # noqa: BLE001 - still answer this stamp
@@ -103,6 +129,18 @@ class ComEstimatorNode(Node):
         c = self.pipeline.counters
         if c.estimates % _LOG_EVERY == 0:
             self.get_logger().info(f"counters: {c.as_dict()}")
+
+    def on_diagnostics(self) -> None:
+        try:
+            r = self.health.report(self._now(), self.pipeline.counters.as_dict())
+        except Exception as exc:  # noqa: BLE001
+            self._warn("diagnostics", exc)
+            return
+        st = DiagnosticStatus(name=f"{self.get_name()}: inputs", hardware_id="gaitstab", level=bytes([int(r.level)]),
+                              message=r.message, values=[KeyValue(key=k, value=v) for k, v in r.values])
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self.diag_pub.publish(arr)
 
 
 def main(args=None) -> int:

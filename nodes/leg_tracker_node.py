@@ -8,8 +8,9 @@ gives a LOST gait_state, never a crash. Parameters: ``gaitstab_ros.legs.config.P
 
 Publishes ``diagnostics`` (diagnostic_msgs/DiagnosticArray, status "leg_tracker: scans and tracks") every
 ``diagnostics_period``: WARN with what to fix when scans are invalid, come in another frame than
-``laser_frame``, stop, or when leg candidates are seen outside the region of interest but none inside for
-``roi_warn_after`` (the logic: :mod:`gaitstab_ros.legs.scan_health`; docs/legs.md).
+``laser_frame``, stop, are dropped (gaps in their stamps) or late (older than ``max_input_delay`` on the node
+clock when the callback starts), or when leg candidates are seen outside the region of interest but none inside
+for ``roi_warn_after`` (the logic: :mod:`gaitstab_ros.legs.scan_health`; docs/legs.md).
 
 Run: ``python -m gaitstab_nodes.leg_tracker_node --ros-args --params-file config/leg_tracker.yaml``
 """
@@ -34,6 +35,7 @@ from gaitstab_ros.legs.estimate import GaitEstimate
 from gaitstab_ros.legs.scan_health import ScanHealth, scan_problem
 from gaitstab_ros.legs.tracker import LegTracker
 from gaitstab_ros.params import ParameterError
+from gaitstab_ros.stamps import stamp_seconds
 
 
 class LegTrackerNode(Node):
@@ -47,7 +49,7 @@ class LegTrackerNode(Node):
         self.pub = self.create_publisher(GaitState, "gait_state", STATE_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.health = ScanHealth(self.config.laser_frame, self.config.roi_warn_after,
-                                 stale_after=self.config.max_time_gap)
+                                 stale_after=self.config.max_time_gap, max_input_delay=self.config.max_input_delay)
         self.create_subscription(LaserScan, "scan", self.on_scan, qos_profile_sensor_data)
         self.create_timer(self.config.diagnostics_period, self.on_diagnostics)
         self.scans = 0
@@ -62,6 +64,7 @@ class LegTrackerNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def on_scan(self, msg: LaserScan) -> None:
+        arrived = self._now()  # before any work: the scan's delay is what it waited for, not what it cost
         self.scans += 1
         problem = None
         try:
@@ -77,19 +80,21 @@ class LegTrackerNode(Node):
             scan = None
         self.pub.publish(out)
         try:
-            self._count(msg, scan, problem, est)
+            self._count(msg, scan, problem, est, arrived)
         except Exception as exc:  # diagnostics must not take the tracker down either
             self.get_logger().error(f"diagnostics failed: {type(exc).__name__}: {exc}", throttle_duration_sec=5.0)
 
-    def _count(self, msg: LaserScan, scan, problem: str | None, est: GaitEstimate) -> None:
-        """Feed one scan's outcome to the health counters (a cheap outside-ROI count now and then)."""
+    def _count(self, msg: LaserScan, scan, problem: str | None, est: GaitEstimate, arrived: float) -> None:
+        """Feed one scan's outcome to the health counters (a cheap outside-ROI count now and then); ``arrived``:
+        the node clock when its callback started."""
         det = self.tracker.last_detections
         inside = len(det) if problem is None and det is not None and det.valid else 0
         outside = None
         if problem is None and self.health.wants_outside_count(inside):
             outside = self.tracker.detector.count_outside_roi(scan)
         self.health.update(self._now(), str(msg.header.frame_id), problem, inside, outside, est.status,
-                           self.tracker.resets)
+                           self.tracker.resets, stamp=stamp_seconds(msg.header.stamp), arrived=arrived,
+                           period=float(msg.scan_time))
 
     def on_diagnostics(self) -> None:
         r = self.health.report(self._now())

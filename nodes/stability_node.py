@@ -64,7 +64,8 @@ class StabilityNode(Node):
         # the deadline (monitor_config checks it)
         self.create_timer(p["heartbeat_period"] / HEARTBEAT_CHECKS_PER_PERIOD, self.on_heartbeat)
         self.create_timer(p["diagnostics_period"], self.on_diagnostics)
-        self.latency = deque(maxlen=2000)  # [s] wall time of one decision (inference included)
+        self.latency = deque(maxlen=2000)  # [s] wall time of one decision's callback (inference included)
+        self.decision_age = deque(maxlen=2000)  # [s] node clock at publishing minus the frame's (scan's) stamp
         self.arrivals = {"gait_state": deque(maxlen=200), "com_state": deque(maxlen=200)}
         self.published = 0
         self.get_logger().info(
@@ -74,11 +75,15 @@ class StabilityNode(Node):
         """The node clock [ns] (simulated time under replay)."""
         return self.get_clock().now().nanoseconds
 
-    def _publish(self, decisions) -> None:
+    def _publish(self, decisions, from_input: bool = True) -> None:
         for d in decisions:
+            now = self._now()
+            d = self.monitor.at_publish(d, now)  # never SAFE for a frame older than max_input_age by now
             msg = fall_risk_to_msg(d, self.frame_id)
             self.pub.publish(msg)
             self.published += 1
+            if from_input:  # a heartbeat's stamp is the last input's: its age is the silence, not a latency
+                self.decision_age.append((now - d.stamp) * 1e-9)
             g = self._last_gait.pop(d.stamp, None)
             if self.marker_pub is not None and g is not None:
                 v = frame_visual(g, self._last_com, d.state)
@@ -118,7 +123,7 @@ class StabilityNode(Node):
     def on_heartbeat(self) -> None:
         d = self.monitor.heartbeat(self._now())
         if d is not None:
-            self._publish([d])
+            self._publish([d], from_input=False)
 
     def on_diagnostics(self) -> None:
         now = self._now()
@@ -132,10 +137,15 @@ class StabilityNode(Node):
             values.append(KeyValue(key=f"{topic} rate [Hz]", value=f"{rate:.1f}"))
         values.append(KeyValue(key="gait_state age [s]", value=f"{(now - self.monitor.last_gait_stamp) * 1e-9:.3f}"))
         values.append(KeyValue(key="com_state age [s]", value=f"{(now - self.monitor.last_com_stamp) * 1e-9:.3f}"))
+        if self.decision_age:  # from the scan's stamp to publishing (backlogs upstream and here included)
+            age = np.asarray(self.decision_age) * 1e3
+            values.append(KeyValue(key="decision latency p50 [ms]", value=f"{np.percentile(age, 50):.3f}"))
+            values.append(KeyValue(key="decision latency p99 [ms]", value=f"{np.percentile(age, 99):.3f}"))
+            values.append(KeyValue(key="decision latency max [ms]", value=f"{age.max():.3f}"))
         if self.latency:
             lat = np.asarray(self.latency) * 1e3
-            values.append(KeyValue(key="decision latency p50 [ms]", value=f"{np.percentile(lat, 50):.3f}"))
-            values.append(KeyValue(key="decision latency p99 [ms]", value=f"{np.percentile(lat, 99):.3f}"))
+            values.append(KeyValue(key="callback time p50 [ms]", value=f"{np.percentile(lat, 50):.3f}"))
+            values.append(KeyValue(key="callback time p99 [ms]", value=f"{np.percentile(lat, 99):.3f}"))
         for k, v in self.monitor.counters.items():
             values.append(KeyValue(key=k, value=str(v)))
         values.append(KeyValue(key="published", value=str(self.published)))

@@ -96,6 +96,24 @@ def check_config_files(config: Path | None = None):
     return [check_config_file(f, known) for f in files]
 
 
+def check_model_bundle(models: Path | None = None):
+    """The shipped stability model loads as the node loads it (card, array file, normalisation; numpy only)."""
+    from gaitstab_ros import checks, paths
+    from gaitstab_ros.stability.artifact import ModelFileError, load_bundle
+    from gaitstab_ros.stability.config import DEFAULT_MODEL
+
+    card = (paths.models_dir() if models is None else models) / DEFAULT_MODEL
+    name = f"model bundle {card.name}"
+    if not card.is_file() and not (card.parent / checks.CHECKSUM_FILE).is_file():
+        return checks.CheckResult(name, True, f"no {card} yet (no model shipped)", skipped=True)
+    try:
+        bundle = load_bundle(card)
+    except ModelFileError as exc:
+        return checks.CheckResult(name, False, str(exc))
+    return checks.CheckResult(name, True, f"loads ({bundle.meta.get('arrays_file')}, window {bundle.window}, "
+                                          f"{len(bundle.arrays)} arrays verified)")
+
+
 def run(args: argparse.Namespace) -> int:
     from gaitstab_ros import checks
 
@@ -118,6 +136,7 @@ def run(args: argparse.Namespace) -> int:
         emit([doctor.check_dds_loopback()])
     emit(check_config_files())
     emit(checks.check_models())
+    emit([check_model_bundle()])
     failed = [r for r in results if not r.ok]
     print(f"doctor: {len(results) - len(failed)}/{len(results)} checks passed"
           + (f"; failed: {', '.join(r.name for r in failed)}" if failed else ""))

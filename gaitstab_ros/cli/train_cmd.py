@@ -36,6 +36,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--alarm-only", action="store_true",
                    help="keep the trained weights in --out and only choose the alarm again on the same validation "
                         "split (after a change to the tuning rule)")
+    p.add_argument("--export-arrays", action="store_true",
+                   help="keep the trained weights in --out and only write their array file (stability_fc_lstm.npz, "
+                        "what the nodes load without torch) and name it in the card; no data, no training")
 
 
 def _print_alarm(a: dict) -> None:
@@ -43,7 +46,21 @@ def _print_alarm(a: dict) -> None:
           f"{a['min_off_frames']}, min_on_frames {a['min_on_frames']} (put them in config/stability_predictor.yaml)")
 
 
+def _export_arrays(out: Path) -> int:
+    from gaitstab_ros.stability.artifact import ModelFileError
+    from gaitstab_ros.stability.shipping import MODEL_NAME, export_arrays
+
+    try:
+        path = export_arrays(out, MODEL_NAME)
+    except (ModelFileError, OSError) as exc:
+        raise CliError(str(exc)) from None
+    print(f"wrote {path} from the trained weights in {out}; its sha256 is in {MODEL_NAME}.json and SHA256SUMS")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.export_arrays:
+        return _export_arrays(args.out or models_dir())
     from dataclasses import replace
 
     from gaitstab_ros.cli.experiments_cmd import ensure_dataset

@@ -105,6 +105,13 @@ PARAMS: list[ParamSpec] = [
               "fused where they belong; older ones are rejected", minimum=0.0, maximum=5.0, unit="s"),
     ParamSpec("time_jump_tolerance", 1.0, "time going backwards by more than this resets the estimator (must "
               "exceed max_measurement_delay)", minimum=0.01, maximum=3600.0, unit="s"),
+    # -- diagnostics (node)
+    ParamSpec("max_input_delay", 0.1, "an input (gait_state, depth image, body_keypoints) whose stamp is older than "
+              "this on the node clock when it reaches the node is counted late on /diagnostics (dropped ones are "
+              "counted from gaps in the stamps); more than 1 late or dropped per second: a WARN", minimum=0.001,
+              maximum=60.0, unit="s"),
+    ParamSpec("diagnostics_period", 1.0, "period of the /diagnostics status (inputs received, dropped, late; "
+              "pipeline counters)", minimum=0.05, maximum=60.0, unit="s"),
 ]
 
 DETECTOR_PARAMS: list[ParamSpec] = [

@@ -196,6 +196,9 @@ PARAMS: list[ParamSpec] = [
               maximum=3600.0, unit="s"),
     ParamSpec("diagnostics_period", 1.0, "period of the /diagnostics status (scans, invalid scans, frames, ROI, "
               "tracks)", minimum=0.05, maximum=60.0, unit="s"),
+    ParamSpec("max_input_delay", 0.1, "a scan whose stamp is older than this on the node clock when it reaches the "
+              "node is counted late on /diagnostics (dropped scans are counted from gaps in the stamps); more than "
+              "1 late or dropped per second: a WARN", minimum=0.001, maximum=60.0, unit="s"),
 ]
 
 _BY_NAME = {p.name: p for p in PARAMS}
@@ -272,6 +275,7 @@ class LegTrackerConfig:
     laser_frame: str
     roi_warn_after: float
     diagnostics_period: float
+    max_input_delay: float
 
     def __post_init__(self) -> None:
         if not (self.roi_x_min < self.roi_x_max and self.roi_y_min < self.roi_y_max):

@@ -25,6 +25,12 @@ order of precedence (never SAFE on stale, missing or untimely input):
    back to SAFE only after ``min_off_frames`` consecutive frames with p < ``off_threshold``.
 9. Time going backwards (a stamp older than the last frame by more than ``pair_timeout``) resets all.
 
+The age rule (4) is checked twice: when the frame is decided (``now`` is the node clock the callback passed in,
+before the inference) and again by :meth:`FallRiskMonitor.at_publish` with the node clock at the moment of
+publishing: a SAFE whose frame has grown older than ``max_input_age`` meanwhile (slow inference, a backlog of
+frames decided in one callback, a node that lost the CPU) is published UNKNOWN | LEGS_STALE instead. The window is
+kept (its frames are in order; only the vouching is late); a FALL_RISK stays FALL_RISK (never less safe).
+
 ``heartbeat(now)`` gives an UNKNOWN decision whenever nothing was decided for ``heartbeat_period`` on the
 node clock (the node calls it several times per period), so a controller hears within its deadline that
 the inputs stopped or are late, not only silence. It clears the window once the inputs are older than
@@ -158,7 +164,7 @@ class FallRiskMonitor:
         self._watch_start = None
         self._hyst = Hysteresis(cfg.on_threshold, cfg.off_threshold, cfg.min_off_frames, cfg.min_on_frames)
         self.counters = {"frames": 0, "unpaired": 0, "resets": 0, "model_errors": 0, "restarts_seen": 0,
-                         "clock_ahead": 0, "heartbeats": 0}
+                         "clock_ahead": 0, "heartbeats": 0, "stale_at_publish": 0}
         self.last_gait_stamp = _NEVER
         self.last_com_stamp = _NEVER
         self._last_observed = _NEVER
@@ -222,6 +228,14 @@ class FallRiskMonitor:
         self.counters["heartbeats"] += 1
         stamp = max(self.last_gait_stamp, self.last_com_stamp)
         return Decision(stamp if stamp != _NEVER else now, math.nan, UNKNOWN, reasons, self.predictor.frames)
+
+    def at_publish(self, d: Decision, now: int) -> Decision:
+        """``d`` as it may be published at node time ``now`` [ns] (call it just before publishing): a SAFE whose
+        stamp is older than ``max_input_age`` by now becomes UNKNOWN | LEGS_STALE; anything else is unchanged."""
+        if d.state != SAFE or now - d.stamp <= self._max_age:
+            return d
+        self.counters["stale_at_publish"] += 1
+        return Decision(d.stamp, d.probability, UNKNOWN, REASON_LEGS_STALE, d.frames_in_window)
 
     # -- internals --------------------------------------------------------------------------------------
     def _check_time(self, stamp: int) -> list[Decision]:

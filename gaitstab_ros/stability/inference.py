@@ -8,6 +8,10 @@ frame, FC encoder outputs cached); it is the reference the tests and the benchma
 ``StreamingPredictor`` runs one LSTM step per frame and carries the state across frames; it sees more than
 ``window`` frames of history, so it differs from the windowed model (``scripts/bench_stability.py`` measures
 by how much).
+
+Only ``WindowedPredictor`` is on the node's default path, and it needs numpy alone; the two torch predictors
+import torch when they are made (``inference: windowed_torch | streaming`` in the node's parameters, the tests
+and the benchmark).
 """
 
 from __future__ import annotations
@@ -15,7 +19,6 @@ from __future__ import annotations
 from collections import deque
 
 import numpy as np
-import torch
 from threadpoolctl import threadpool_limits
 
 from gaitstab_ros.stability.artifact import ModelBundle
@@ -35,7 +38,7 @@ class WindowedPredictor:
         self._blas_limit = threadpool_limits(limits=threads, user_api="blas")  # held for the process
         self.bundle = bundle
         self.window = bundle.window
-        self._ring = RingWindows(RingWindowNet.from_model(bundle.model), bundle.window)
+        self._ring = RingWindows(RingWindowNet.from_arrays(bundle.arrays, bundle.config.arch), bundle.window)
 
     def reset(self) -> None:
         self._ring.reset()
@@ -51,10 +54,13 @@ class WindowedPredictor:
 
 class TorchWindowedPredictor:
     def __init__(self, bundle: ModelBundle, threads: int = 1):
+        import torch
+
         torch.set_num_threads(threads)
+        self._torch = torch
         self.bundle = bundle
         self.window = bundle.window
-        self._encoded: deque[torch.Tensor] = deque(maxlen=bundle.window)
+        self._encoded = deque(maxlen=bundle.window)  # encoder outputs (torch tensors) of the window's frames
 
     def reset(self) -> None:
         self._encoded.clear()
@@ -65,6 +71,7 @@ class TorchWindowedPredictor:
 
     def step(self, raw_features: np.ndarray) -> float:
         """Add one raw feature row (unstandardised) and return P(Fall Risk) for it."""
+        torch = self._torch
         x = torch.from_numpy(self.bundle.standardizer.transform(raw_features)[None, None, :])
         m = self.bundle.model
         with torch.inference_mode():
@@ -77,7 +84,10 @@ class TorchWindowedPredictor:
 
 class StreamingPredictor:
     def __init__(self, bundle: ModelBundle, threads: int = 1):
+        import torch
+
         torch.set_num_threads(threads)
+        self._torch = torch
         self.bundle = bundle
         self.window = bundle.window
         self._state = None
@@ -91,6 +101,7 @@ class StreamingPredictor:
         return min(self._n, self.window)
 
     def step(self, raw_features: np.ndarray) -> float:
+        torch = self._torch
         x = torch.from_numpy(self.bundle.standardizer.transform(raw_features)[None, None, :])
         m = self.bundle.model
         with torch.inference_mode():

@@ -8,35 +8,34 @@ matrix product, and reads the output of the window that has just reached ``T`` f
 windowed model's, not an approximation (same equations; only float rounding differs), at the cost of a few
 (T × N) @ (N × 4N) products per frame instead of T small serial ones.
 
-The network's pieces are taken from the torch modules once (``RingWindowNet.from_model``): batch norms
-(eval mode: fixed affine maps) are folded into the linear layer that follows them; the encoder runs once per
-frame and its LSTM input projection is shared by all windows (they all see the same frame).
+The network's pieces are taken from its parameter arrays once (``RingWindowNet.from_arrays``: the shipped
+array file, names and shapes of ``model.parameter_shapes``; ``from_model`` takes them from a torch module's
+``state_dict``): batch norms (eval mode: fixed affine maps) are folded into the linear layer that follows them;
+the encoder runs once per frame and its LSTM input projection is shared by all windows (they all see the same
+frame). Nothing here imports torch.
 """
 
 from __future__ import annotations
 
+from typing import Mapping
+
 import numpy as np
-import torch
-from torch import nn
+
+from gaitstab_ros.stability.model import BN_EPS, ENCODER_LAYOUT
 
 _DTYPE = np.float32
 
 
-def _affine_of_bn(bn: nn.BatchNorm1d) -> tuple[np.ndarray, np.ndarray]:
-    """Eval-mode batch norm as y = a * x + c (per channel)."""
-    var = bn.running_var.detach().double().numpy()
-    mean = bn.running_mean.detach().double().numpy()
-    gamma = bn.weight.detach().double().numpy() if bn.weight is not None else np.ones_like(var)
-    beta = bn.bias.detach().double().numpy() if bn.bias is not None else np.zeros_like(var)
-    a = gamma / np.sqrt(var + bn.eps)
-    return a, beta - mean * a
+def _affine_of_bn(p: Mapping[str, np.ndarray], prefix: str) -> tuple[np.ndarray, np.ndarray]:
+    """Eval-mode batch norm ``prefix`` (its weight, bias, running mean and variance in ``p``) as y = a * x + c."""
+    var, mean = p[f"{prefix}.running_var"], p[f"{prefix}.running_mean"]
+    a = p[f"{prefix}.weight"] / np.sqrt(var + BN_EPS)
+    return a, p[f"{prefix}.bias"] - mean * a
 
 
-def _linear(lin: nn.Linear) -> tuple[np.ndarray, np.ndarray]:
-    """(W^T, b) of a torch Linear in float64, W^T of shape (in, out)."""
-    w = lin.weight.detach().double().numpy().T
-    b = lin.bias.detach().double().numpy() if lin.bias is not None else np.zeros(w.shape[1])
-    return w, b
+def _linear(p: Mapping[str, np.ndarray], prefix: str) -> tuple[np.ndarray, np.ndarray]:
+    """(W^T, b) of the linear layer ``prefix``, W^T of shape (in, out)."""
+    return p[f"{prefix}.weight"].T, p[f"{prefix}.bias"]
 
 
 def _fold_bn_into(a: np.ndarray, c: np.ndarray, w: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -76,42 +75,52 @@ class RingWindowNet:
         return len(self.w_rec)
 
     @staticmethod
-    def from_model(model: nn.Module) -> "RingWindowNet":
-        lstm: nn.LSTM = model.lstm
-        if lstm.bidirectional or lstm.proj_size or not lstm.batch_first or not lstm.bias:
-            raise ValueError("ring inference supports the project's unidirectional, biased LSTMs only")
-        n, layers = lstm.hidden_size, lstm.num_layers
-        p = {k: v.detach().double().numpy() for k, v in lstm.named_parameters()}
-        w_in, b_in = p["weight_ih_l0"].T, p["bias_ih_l0"] + p["bias_hh_l0"]
+    def from_arrays(arrays: Mapping[str, np.ndarray], arch: str) -> "RingWindowNet":
+        """From a network's ``state_dict`` as numpy arrays (names and shapes as ``model.parameter_shapes``;
+        the bundle loader has checked them), ``arch`` "fc_lstm" or "lstm". Folding is done in float64."""
+        p = {k: np.asarray(v, dtype=np.float64) for k, v in arrays.items()}
+        n = p["lstm.weight_hh_l0"].shape[1]
+        layers = sum(1 for k in p if k.startswith("lstm.weight_hh_l"))
+        w_in, b_in = p["lstm.weight_ih_l0"].T, p["lstm.bias_ih_l0"] + p["lstm.bias_hh_l0"]
         encoder = []
         post = None
-        if hasattr(model, "encoder"):  # FcLstm: Linear, ReLU, BN, Dropout, Linear, ReLU, BN
-            mods = [m for m in model.encoder if not isinstance(m, nn.Dropout)]
+        if arch == "fc_lstm":  # Linear, ReLU, BN, Dropout, Linear, ReLU, BN
             pending = None  # batch norm waiting to be folded into the next linear map
-            for m in mods:
-                if isinstance(m, nn.Linear):
-                    w, b = _linear(m)
+            for i, kind in enumerate(ENCODER_LAYOUT):
+                if kind.startswith("linear:"):
+                    w, b = _linear(p, f"encoder.{i}")
                     if pending is not None:
                         w, b = _fold_bn_into(*pending, w, b)
                         pending = None
                     encoder.append([w, b, False])
-                elif isinstance(m, nn.ReLU):
+                elif kind == "relu":
                     encoder[-1][2] = True
-                elif hasattr(m, "bn"):
-                    pending = _affine_of_bn(m.bn)
-                else:
-                    raise ValueError(f"ring inference does not know encoder module {type(m).__name__}")
+                elif kind == "bn":
+                    pending = _affine_of_bn(p, f"encoder.{i}.bn")
+                elif kind != "dropout":  # dropout: the identity in eval mode
+                    raise ValueError(f"ring inference does not know encoder layer {kind!r}")
             if pending is not None:
                 w_in, b_in = _fold_bn_into(*pending, w_in, b_in)
-            post = _affine_of_bn(model.post_bn.bn)
-        w_out, b_out = _linear(model.head)
+            post = _affine_of_bn(p, "post_bn.bn")
+        elif arch != "lstm":
+            raise ValueError(f"ring inference does not know architecture {arch!r}")
+        w_out, b_out = _linear(p, "head")
         if post is not None:
             w_out, b_out = _fold_bn_into(*post, w_out, b_out)
-        w_rec, b_rec = [p["weight_hh_l0"].T], [np.zeros(4 * n)]
+        w_rec, b_rec = [p["lstm.weight_hh_l0"].T], [np.zeros(4 * n)]
         for layer in range(1, layers):
-            w_rec.append(np.concatenate([p[f"weight_ih_l{layer}"].T, p[f"weight_hh_l{layer}"].T], axis=0))
-            b_rec.append(p[f"bias_ih_l{layer}"] + p[f"bias_hh_l{layer}"])
+            w_rec.append(np.concatenate([p[f"lstm.weight_ih_l{layer}"].T, p[f"lstm.weight_hh_l{layer}"].T], axis=0))
+            b_rec.append(p[f"lstm.bias_ih_l{layer}"] + p[f"lstm.bias_hh_l{layer}"])
         return RingWindowNet([tuple(e) for e in encoder], w_in, b_in, w_rec, b_rec, w_out, b_out, n)
+
+    @staticmethod
+    def from_model(model) -> "RingWindowNet":
+        """From a torch ``FcLstm`` / ``PlainLstm`` (its ``state_dict``)."""
+        lstm = model.lstm
+        if lstm.bidirectional or lstm.proj_size or not lstm.batch_first or not lstm.bias:
+            raise ValueError("ring inference supports the project's unidirectional, biased LSTMs only")
+        arrays = {k: v.detach().cpu().numpy() for k, v in model.state_dict().items()}
+        return RingWindowNet.from_arrays(arrays, "fc_lstm" if hasattr(model, "encoder") else "lstm")
 
     def encode(self, x: np.ndarray) -> np.ndarray:
         """One standardised frame (features,) → the first LSTM layer's input gates (4N,)."""

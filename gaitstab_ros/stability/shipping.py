@@ -2,7 +2,9 @@
 
 Validation for model selection and for the alarm's threshold and hysteresis is the last 20 % of every
 subject's session (never used for fitting); normalisation and augmentation use the training part only. Writes the bundle, the checksums that
-``gaitstab doctor`` verifies, and the model card.
+``gaitstab doctor`` verifies, and the model card. The bundle's array file (what the nodes load, without torch)
+is written with the torch weights; :func:`export_arrays` writes it again from the torch weights of an existing
+bundle, without retraining (``gaitstab train --export-arrays``).
 """
 
 from __future__ import annotations
@@ -17,10 +19,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from gaitstab_ros.stability.artifact import save_bundle
+from gaitstab_ros.stability.artifact import (FORMAT_VERSION, ModelFileError, array_entries, check_arrays,
+                                            load_bundle, read_arrays, read_card, save_bundle, state_arrays,
+                                            verify_card_checksum, verify_file, write_arrays, write_card)
 from gaitstab_ros.stability.experiments import (ARCHITECTURES, CHOSEN, ExperimentConfig, _predict_sessions,
                                                reference_prior, split_for_training, training_clips, tune_alarm)
 from gaitstab_ros.stability.features import IGNORE_LABEL
+from gaitstab_ros.stability.model import ModelConfig, build_model
 from gaitstab_ros.stability.session_data import SessionData
 from gaitstab_ros.stability.train import train_model
 
@@ -70,8 +75,6 @@ def retune_alarm(sessions: list[SessionData], out: Path, cfg: ExperimentConfig) 
     """Choose the alarm again for the bundle in ``out`` (trained by :func:`train_shipped` on ``sessions``
     with ``cfg``): the same validation split, today's tuning rule; the weights are untouched. Rewrites the
     card's ``alarm`` entry and the checksums; returns it."""
-    from gaitstab_ros.stability.artifact import load_bundle
-
     card = Path(out) / f"{MODEL_NAME}.json"
     bundle = load_bundle(card)
     fold = split_for_training(sessions, cfg, np.random.default_rng(cfg.seed))
@@ -95,4 +98,45 @@ def write_checksums(folder: Path) -> Path:
             lines.append(f"{hashlib.sha256(f.read_bytes()).hexdigest()}  {f.name}")
     path = folder / "SHA256SUMS"
     path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def export_arrays(folder: Path, name: str = MODEL_NAME) -> Path:
+    """Write ``<name>.npz`` in ``folder`` from the bundle's torch weights ``<name>.pt`` (no retraining) and
+    name it in the card (format version 1 or 2 in, 2 out); renews ``SHA256SUMS``. The card and the weights
+    are verified first (the card against ``SHA256SUMS``, the weights against the card), the bundle is loaded
+    back through :func:`load_bundle` and its arrays compared with the weights, bit for bit. Returns the
+    array file; ModelFileError if anything does not verify."""
+    folder = Path(folder)
+    card = folder / f"{name}.json"
+    doc = read_card(card, versions=(1, FORMAT_VERSION))
+    verify_card_checksum(card)
+    weights = verify_file(card, doc, "weights_file", "weights_sha256")
+    try:
+        config = ModelConfig.from_dict(doc["model"])
+        state = torch.load(weights, map_location="cpu", weights_only=True)
+        model = build_model(config)
+        model.load_state_dict(state, strict=True)
+        arrays = state_arrays(model)
+        check_arrays(arrays, config)
+    except Exception as exc:
+        first = str(exc).strip().splitlines()
+        raise ModelFileError(f"weights {weights} cannot be exported ({type(exc).__name__}: "
+                             f"{first[0] if first else ''})") from None
+    path = write_arrays(folder / f"{name}.npz", arrays)
+    back = read_arrays(path)
+    if list(back) != list(arrays) or not all(
+            back[k].dtype == a.dtype and back[k].shape == a.shape and np.array_equal(back[k], a)
+            for k, a in arrays.items()):
+        raise ModelFileError(f"{path} does not read back as the weights of {weights}")
+    entries = array_entries(weights, path)
+    out = {}
+    for key, value in doc.items():
+        if key == "weights_file":
+            out.update(entries)
+        elif key not in entries:
+            out[key] = FORMAT_VERSION if key == "format_version" else value
+    write_card(card, out)
+    write_checksums(folder)
+    load_bundle(card)  # the whole bundle as the nodes load it
     return path

@@ -116,3 +116,63 @@ def test_sigint_exits_zero(ros_env, when):
     rc, log = _stop(node)
     assert rc == 0, log
     assert "Traceback" not in log
+
+
+def test_diagnostics_count_dropped_and_late_inputs(ros_env):
+    """gait_state with gaps in its stamps and stamps 2 s in the past, depth images on time: the node's
+    /diagnostics count them per stream (counts and rates) and WARN while they last."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import Image
+    from test_leg_tracker_node import RosClient, start_node, stop_process  # same folder: shared node helpers
+
+    from gaitstab_msgs.msg import GaitState
+    from gaitstab_nodes.qos import STATE_QOS
+
+    proc = start_node(ros_env, "gaitstab_nodes.com_estimator_node", "--params-file",
+                      str(ROOT / "config" / "com_estimator.yaml"), "-p", "diagnostics_period:=0.25")
+    statuses = []
+    try:
+        with RosClient("test_com_diagnostics") as c:
+            c.node.create_subscription(DiagnosticArray, "diagnostics",
+                                       lambda m: statuses.extend((time.monotonic(), s) for s in m.status
+                                                                 if s.name == "com_estimator: inputs"), 10)
+            gait_pub = c.node.create_publisher(GaitState, "gait_state", STATE_QOS)
+            depth_pub = c.node.create_publisher(Image, "camera/depth/image_raw", qos_profile_sensor_data)
+            c.spin_until(lambda: gait_pub.get_subscription_count() > 0 and depth_pub.get_subscription_count() > 0
+                         and statuses, 60, "the node's subscriptions and first diagnostics", proc)
+            values = lambda: {kv.key: kv.value for kv in statuses[-1][1].values}  # noqa: E731
+
+            def send(stamps, late_by=0.0):
+                start = time.monotonic()
+                for k, s in enumerate(stamps):
+                    c.spin_until(lambda: time.monotonic() >= start + 0.025 * k, 5, "the next message's time")
+                    g = GaitState()
+                    g.header.stamp.sec, g.header.stamp.nanosec = divmod(int((s - late_by) * 1e9), 1_000_000_000)
+                    gait_pub.publish(g)
+                    d = Image(height=2, width=2, encoding="16UC1", step=4, data=[0] * 8)
+                    d.header.stamp = g.header.stamp
+                    depth_pub.publish(d)
+
+            t0 = time.time() + 1.0  # ahead of the clock: never late
+            send([t0 + 0.025 * k for k in range(40)])
+            c.spin_until(lambda: values()["gait_state received"] == "40", 20, "40 gait_state counted", proc)
+            v = values()
+            assert v["gait_state dropped"] == "0" and v["gait_state late"] == "0", v
+            t_bad = time.monotonic()
+            # 20 more of the chain with every other one missing (19 dropped), then 10 stamped 2 s in the past
+            send([t0 + 0.025 * k for k in range(41, 80, 2)])
+            send([time.time() + 0.025 * k for k in range(10)], late_by=2.0)
+            c.spin_until(lambda: values()["gait_state late"] == "10" and values()["gait_state received"] == "70", 20,
+                         "the late gait_state counted", proc)
+            v = values()
+    finally:
+        log = stop_process(proc)
+    assert proc.returncode == 0, log
+    assert "Traceback" not in log
+    assert v["gait_state dropped"] == "20", v  # 19 in the chain, and the one between it and the first 40
+    assert v["depth images dropped"] == "20" and v["depth images late"] == "10", v
+    assert v["gait_state period [s]"] == "0.0250" and float(v["gait_state delay (last) [s]"]) > 1.9
+    warns = [s.message for at, s in statuses if at > t_bad and s.level == DiagnosticStatus.WARN]
+    assert any("gait_state dropped" in m for m in warns) and any("gait_state late" in m for m in warns), warns
+    assert all(s.level != DiagnosticStatus.ERROR and s.hardware_id == "gaitstab" for _, s in statuses)

@@ -3,7 +3,7 @@
 One gait_state per scan, stamped with the scan's stamp, bad scans answered with LOST, and two runs of a freshly
 started node give byte-identical outputs (seeded random numbers). A misspelt parameter stops the node with a
 message and a non-zero exit code. Its /diagnostics report wrong frames, invalid scans and legs seen only outside
-the region of interest as WARN, with counts.
+the region of interest as WARN, with counts, and count the scans a flood drops and the scans that come late.
 
 The helpers for node processes and an in-process rclpy client (``start_node``, ``stop_process``,
 ``RosClient``) are used by test_configs_start.py too.
@@ -201,22 +201,37 @@ LEGS_IN_ROI = np.array([[-0.6, 0.1], [-0.65, -0.1]])  # base_link, inside the sh
 LEGS_BEHIND_ROI = np.array([[-2.2, 0.1], [-2.25, -0.12]])  # 2 m from the laser, behind the ROI (x < -1.4)
 
 
-def _scan_msg(LaserScan, centres, stamp: float, frame_id: str = "laser", ranges=None):
+def _scan_msg(LaserScan, centres, stamp: float, frame_id: str = "laser", ranges=None, scan_time: float = 0.0):
     """A sensor_msgs/LaserScan of leg circles seen by the shipped config's laser (x -0.25, facing backwards)."""
     from gaitstab_ros.legs.synthetic import raycast_circles
 
     s = raycast_circles(centres, 0.05, stamp=stamp, laser_xy=(-0.25, 0.0), laser_yaw=math.pi)
     msg = LaserScan(angle_min=s.angle_min, angle_max=s.angle_max, angle_increment=s.angle_increment,
-                    range_min=s.range_min, range_max=s.range_max,
+                    range_min=s.range_min, range_max=s.range_max, scan_time=scan_time,
                     ranges=(s.ranges if ranges is None else ranges(s.ranges)).tolist())
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(round(stamp * 1e9)), 1_000_000_000)
     msg.header.frame_id = frame_id
     return msg
 
 
-def test_diagnostics_warn_with_counts_on_wrong_frames_invalid_scans_and_legs_outside_the_roi(ros_env):
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+def _scans_and_diagnostics(c: RosClient, proc: subprocess.Popen, statuses: list):
+    """A scan publisher, and the leg tracker's statuses kept in ``statuses`` as (arrival time, DiagnosticStatus),
+    once the node subscribes and has reported; returns (publisher, the latest status's key-values as a function)."""
+    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import LaserScan
+
+    c.node.create_subscription(DiagnosticArray, "diagnostics",
+                               lambda m: statuses.extend((time.monotonic(), s) for s in m.status
+                                                         if s.name == DIAG_NAME), 10)
+    pub = c.node.create_publisher(LaserScan, "scan", qos_profile_sensor_data)
+    c.spin_until(lambda: pub.get_subscription_count() > 0 and statuses, 60, "the node's scan subscription and "
+                 "first diagnostics", proc)
+    return pub, lambda: {kv.key: kv.value for kv in statuses[-1][1].values}
+
+
+def test_diagnostics_warn_with_counts_on_wrong_frames_invalid_scans_and_legs_outside_the_roi(ros_env):
+    from diagnostic_msgs.msg import DiagnosticStatus
     from sensor_msgs.msg import LaserScan
 
     proc = start_node(ros_env, "gaitstab_nodes.leg_tracker_node", "--params-file", str(PARAMS),
@@ -224,14 +239,8 @@ def test_diagnostics_warn_with_counts_on_wrong_frames_invalid_scans_and_legs_out
     statuses = []  # (arrival time, DiagnosticStatus) of the leg tracker's status
     try:
         with RosClient("test_leg_diagnostics") as c:
-            c.node.create_subscription(DiagnosticArray, "diagnostics",
-                                       lambda m: statuses.extend((time.monotonic(), s) for s in m.status
-                                                                 if s.name == DIAG_NAME), 10)
-            pub = c.node.create_publisher(LaserScan, "scan", qos_profile_sensor_data)
-            c.spin_until(lambda: pub.get_subscription_count() > 0 and statuses, 60, "the node's scan subscription "
-                         "and first diagnostics", proc)
-            values = lambda: {kv.key: kv.value for kv in statuses[-1][1].values}  # noqa: E731
-            t, sent = 100.0, 0
+            pub, values = _scans_and_diagnostics(c, proc, statuses)
+            t, sent = time.time() + 2.0, 0  # stamps on the node clock (never late here), 50 ms apart
 
             def send(centres, n, **kw):
                 nonlocal t, sent
@@ -270,3 +279,70 @@ def test_diagnostics_warn_with_counts_on_wrong_frames_invalid_scans_and_legs_out
     assert int(v["outside-ROI checks"]) >= int(v["checked scans with candidates only outside the ROI"])
     assert v["scans TRACKING"] != "0" and v["track status"] in ("LOST", "PARTIAL")
     assert sum(int(v[f"scans {k}"]) for k in ("TRACKING", "PARTIAL", "LOST")) == sent
+    assert v["scans dropped"] == "0" and v["scans late"] == "0"
+
+
+def test_diagnostics_count_the_scans_a_flood_drops_and_the_scans_that_come_late(ros_env):
+    """A flood the node cannot keep up with (scans 1 ms apart, as fast as the client publishes: most are
+    overwritten in the sensor-data queue of depth 5) is counted from the gaps in the stamps, exactly: received +
+    dropped = sent. Scans stamped 5 s in the past are late. Both are WARN while they last, and stay counted."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from sensor_msgs.msg import LaserScan
+
+    proc = start_node(ros_env, "gaitstab_nodes.leg_tracker_node", "--params-file", str(PARAMS),
+                      "-p", "diagnostics_period:=0.25")
+    statuses = []
+    try:
+        with RosClient("test_leg_overload") as c:
+            pub, values = _scans_and_diagnostics(c, proc, statuses)
+
+            def counted(n: int) -> bool:
+                v = values()
+                return int(v["scans received"]) + int(v["scans dropped"]) >= n
+
+            # 1. 20 Hz, stamped 0.5 s ahead of their sending (no stall of this loaded machine makes them late):
+            # nothing dropped, nothing late
+            t0 = time.time() + 0.5
+            for k in range(20):
+                c.spin_until(lambda: time.time() >= t0 - 0.5 + 0.05 * k, 5, "the next scan's time")
+                pub.publish(_scan_msg(LaserScan, LEGS_IN_ROI, t0 + 0.05 * k, scan_time=0.05))
+            c.spin_until(lambda: int(values()["scans received"]) >= 20, 20, "20 scans counted", proc)
+            v = values()
+            assert v["scans dropped"] == "0" and v["scans late"] == "0" and v["scans period [s]"] == "0.0500", v
+            # 2. a flood: 400 scans stated 1 ms apart, the first alone (counted before the others go: the chain
+            # starts at a scan that arrived), 399 back to back, then 5 more of the same chain slowly (so that the
+            # last one surely arrives); stamps 1.5 s ahead: a new chain after a pause, and never late
+            t1 = t0 + 0.05 * 19 + 1.5
+            flood = [_scan_msg(LaserScan, LEGS_IN_ROI, t1 + 0.001 * k, scan_time=0.001) for k in range(405)]
+            pub.publish(flood[0])
+            c.spin_until(lambda: int(values()["scans received"]) >= 21, 20, "the flood's first scan counted", proc)
+            t_flood = time.monotonic()
+            for msg in flood[1:400]:
+                pub.publish(msg)
+            for k, msg in enumerate(flood[400:]):
+                c.spin_until(lambda: time.monotonic() >= t_flood + 0.1 * (k + 1), 5, "the next scan's time")
+                pub.publish(msg)
+            c.spin_until(lambda: counted(425), 60, "the flood received or counted as dropped", proc)
+            v = values()
+            flood_warn = [s for at, s in statuses if at > t_flood and s.level == DiagnosticStatus.WARN
+                          and "scans dropped" in s.message]
+            # 3. 10 scans stamped 5 s in the past (a new chain: time went back), 20 Hz
+            t2 = time.time() - 5.0
+            t_late = time.monotonic()
+            for k in range(10):
+                c.spin_until(lambda: time.monotonic() >= t_late + 0.05 * k, 5, "the next scan's time")
+                pub.publish(_scan_msg(LaserScan, LEGS_IN_ROI, t2 + 0.05 * k, scan_time=0.05))
+            c.spin_until(lambda: int(values()["scans late"]) >= 10, 30, "10 late scans counted", proc)
+            c.spin_until(lambda: any(s.level == DiagnosticStatus.WARN and "scans late" in s.message
+                                     for at, s in statuses if at > t_late), 10, "the late WARN", proc)
+            w = values()
+    finally:
+        log = stop_process(proc)
+    assert proc.returncode == 0, log
+    assert "Traceback" not in log
+    received, dropped = int(v["scans received"]), int(v["scans dropped"])
+    assert received + dropped == 425, v  # every scan sent is accounted for
+    assert dropped > 100 and received < 425, v  # the flood was more than the node could take
+    assert flood_warn and "node does not keep up" in flood_warn[0].message, [s.message for _, s in statuses]
+    assert w["scans late"] == "10" and w["scans dropped"] == str(dropped)  # going back in time is no drop
+    assert float(w["scans delay (last) [s]"]) > 4.9 and w["max_input_delay [s]"] == "0.1"

@@ -1,8 +1,9 @@
-"""The stability_predictor node over DDS: warm-up, decisions, staleness, and a corrupt model at start."""
+"""The stability_predictor node over DDS: warm-up, decisions, staleness, a corrupt model at start, no torch."""
 
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -229,3 +230,42 @@ def test_misspelled_parameter_fails_at_start(ros_env, tmp_path):
                           f"model_file:={card}", "-p", "warmup_frame:=3"], env=ros_env, capture_output=True,
                          text=True, timeout=60)
     assert res.returncode == 2 and "warmup_frame" in res.stderr and "did you mean" in res.stderr
+
+
+def _mapped_files(pid: int) -> set[str]:
+    """The files mapped into a process (its shared libraries and extension modules among them)."""
+    with open(f"/proc/{pid}/maps") as f:
+        return {parts[5].strip() for parts in (line.split(maxsplit=5) for line in f) if len(parts) == 6}
+
+
+def _rss_mib(pid: int) -> float:
+    with open(f"/proc/{pid}/status") as f:
+        return next(int(line.split()[1]) for line in f if line.startswith("VmRSS:")) / 1024
+
+
+def test_running_node_has_no_torch_loaded(ros_env):
+    """Issue 16: the node as configured (config/stability_predictor.yaml, the shipped model) decides frames with
+    numpy inference and never loads torch: no libtorch / torch extension module mapped into the process while it
+    publishes decisions; its resident memory stays within the 120 MB budget."""
+    from gaitstab_msgs.msg import FallRisk
+    from gaitstab_ros.paths import config_dir
+
+    node = subprocess.Popen([sys.executable, "-m", "gaitstab_nodes.stability_node", "--ros-args", "--params-file",
+                             str(config_dir() / "stability_predictor.yaml")], env=ros_env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    h = Harness()
+    try:
+        assert h.spin_until(h.connected, 30), "node did not come up"
+        # past the configured warm-up (40 frames): decisions from the model itself
+        deadline = time.monotonic() + 30
+        while not any(m.state != FallRisk.UNKNOWN for m in h.received) and time.monotonic() < deadline:
+            h.send()
+        decided = [m for m in h.received if m.state != FallRisk.UNKNOWN]
+        assert decided and decided[-1].frames_in_window >= 40, [(m.state, m.reasons) for m in h.received[-5:]]
+        assert node.poll() is None
+        torch_files = sorted(f for f in _mapped_files(node.pid) if "torch" in Path(f).name or "/torch/" in f)
+        assert not torch_files, torch_files
+        assert _rss_mib(node.pid) * 1.048576 <= 120, f"{_rss_mib(node.pid):.1f} MiB resident"
+    finally:
+        h.close()
+        _stop(node)

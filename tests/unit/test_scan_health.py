@@ -1,5 +1,6 @@
 """The leg tracker's input health (gaitstab_ros.legs.scan_health) and the detector's outside-ROI count:
-invalid scans by reason, frame checks, the ROI time window, staleness, levels and messages, with node times."""
+invalid scans by reason, frame checks, the ROI time window, staleness, dropped and late scans (InputTiming),
+levels and messages, with node times."""
 
 import math
 
@@ -9,7 +10,7 @@ import pytest
 from gaitstab_ros.legs.config import LegTrackerConfig
 from gaitstab_ros.legs.detection import LegDetector
 from gaitstab_ros.legs.estimate import TrackStatus
-from gaitstab_ros.legs.scan_health import INVALID_REASONS, Level, ScanHealth, scan_problem
+from gaitstab_ros.legs.scan_health import INVALID_REASONS, InputTiming, Level, ScanHealth, scan_problem
 from gaitstab_ros.legs.synthetic import raycast_circles
 from gaitstab_ros.legs.tracker import LegTracker
 from gaitstab_ros.types import LaserScanData
@@ -244,3 +245,98 @@ def test_tracker_detector_and_health_together_warn_when_the_user_is_behind_the_r
     assert counted == 40  # one scan in 4
     assert r.level == Level.WARN and "none inside for 4.0 s" in r.message
     assert r.value("scans LOST") == "160" and r.value("checked scans with candidates only outside the ROI") == "40"
+
+
+# ----------------------------------------------------------------------------------------- dropped and late scans
+def test_gaps_in_the_stamps_count_the_missing_inputs_from_the_median_period():
+    t = InputTiming(max_delay=0.1)
+    stamps = [0.025 * k for k in range(40)]
+    missing = {10, 20, 21, 22, 30}  # five inputs never arrive: gaps of 2, 4 and 2 periods
+    for s in (s for k, s in enumerate(stamps) if k not in missing):
+        t.update(s + 1e-4 * (hash(s) % 3), now=s + 0.002)  # a little stamp jitter
+    assert t.received == 35 and t.dropped == 5 and t.late == 0
+    assert t.period == pytest.approx(0.025, abs=2e-4)
+
+
+def test_a_stated_period_counts_drops_that_are_regular_from_the_start():
+    # every 4th input only (a node that keeps up with one in four from the first one): the median gap is four
+    # periods, so without a stated period the stream looks like a slower sensor; scan_time says the truth
+    stated, median = InputTiming(), InputTiming()
+    for k in range(0, 200, 4):
+        stated.update(0.005 * k, now=0.005 * k, period=0.005)
+        median.update(0.005 * k, now=0.005 * k)
+    assert stated.received == 50 and stated.dropped == 49 * 3
+    assert median.dropped == 0 and median.period == pytest.approx(0.02)
+
+
+def test_pauses_repeated_stamps_and_time_going_back_are_not_drops():
+    t = InputTiming(max_gap=1.0)
+    for k in range(20):
+        t.update(0.025 * k, now=0.025 * k)
+    t.update(0.025 * 19, now=0.5)  # the same stamp again
+    t.update(3.0, now=3.0)  # a 2.5 s pause: staleness, not 100 drops
+    for k in range(1, 10):
+        t.update(3.0 + 0.025 * k, now=3.0 + 0.025 * k)
+    t.update(0.0, now=3.3)  # time went back (a replay restarted): a new chain
+    t.update(0.025, now=3.35)
+    assert t.dropped == 0 and t.received == 33
+
+
+def test_late_inputs_are_counted_against_the_node_clock_when_the_callback_runs():
+    t = InputTiming(max_delay=0.1)
+    for k in range(10):
+        t.update(0.025 * k, now=0.025 * k + 0.05)  # 50 ms behind: in time
+    for k in range(10, 15):
+        t.update(0.025 * k, now=0.025 * k + 0.3)  # a backlog: 300 ms behind
+    t.update(100.0, now=50.0)  # a stamp ahead of the clock is not late (the predictor checks the future)
+    assert t.late == 5 and t.last_delay == pytest.approx(-50.0)
+    p = t.take_period(1.0)
+    assert p.received == 16 and p.late == 5 and p.max_delay == pytest.approx(0.3)
+
+
+def test_scan_health_reports_dropped_and_late_scans_with_rates_and_warns_only_while_they_last():
+    h = ScanHealth(max_input_delay=0.1, stale_after=1.0)
+    period = 1 / 40
+    k = 0
+
+    def feed(n, delay=0.002, every=1):
+        nonlocal k
+        for _ in range(n):
+            if k % every == 0:
+                stamp = k * period
+                h.update(stamp + delay, "laser", None, 2, None, TrackStatus.TRACKING, stamp=stamp, period=period)
+            k += 1
+
+    feed(40)
+    r = h.report(1.0)
+    assert r.level == Level.OK, r.message
+    assert r.value("scans dropped") == "0" and r.value("scans late") == "0" and r.value("scans period [s]") == "0.0250"
+    feed(39, every=3)  # two in three never arrive: 26 dropped in a second
+    r = h.report(2.0)
+    assert r.level == Level.WARN and "26 scans dropped in the last 1.0 s (26.0/s" in r.message
+    assert r.value("scans dropped") == "26" and r.value("scans dropped [1/s]") == "26.0"
+    feed(40, delay=0.4)  # all arrive, 0.4 s after their stamps
+    r = h.report(3.0)
+    assert r.level == Level.WARN and "40 scans late in the last 1.0 s" in r.message and "max_input_delay = 0.1" in r.message
+    assert r.value("scans late") == "40" and r.value("scans late [1/s]") == "40.0"
+    assert r.value("scans dropped [1/s]") == "0.0" and r.value("scans dropped") == "26"
+    assert r.value("scans delay (max in period) [s]") == "0.400"
+    feed(40)
+    r = h.report(4.0)
+    assert r.level == Level.OK and r.value("scans late") == "40"  # totals stay, the WARN does not
+    assert r.value("max_input_delay [s]") == "0.1"
+    h.update(4.0, "laser", None, 2)  # a caller that does not time its scans changes no timing count
+    assert h.timing.received == 133
+
+
+def test_one_missing_input_in_a_short_period_is_no_warn():
+    t = InputTiming()
+    t.take_period(0.0)
+    for k in (0, 1, 2, 3, 5, 6):  # one missing in a period of 0.2 s: 5/s, but a single one (a camera frame)
+        t.update(0.04 * k, now=0.04 * k)
+    p = t.take_period(0.2)
+    assert p.dropped == 1 and p.rate(p.dropped) == pytest.approx(5.0)
+    assert t.problem("scans", p, warn_rate=1.0) is None
+    t.update(0.04 * 9, now=0.36)  # two more missing
+    p = t.take_period(0.4)
+    assert p.dropped == 2 and "2 scans dropped in the last 0.2 s" in t.problem("scans", p, warn_rate=1.0)

@@ -258,3 +258,47 @@ def test_debounce_ignores_one_frame_spikes():
     h = Hysteresis(0.5, 0.4, 3, min_on_frames=2)
     assert [h.step(p) for p in [0.6, 0.1, 0.6, 0.6, 0.45, 0.3, 0.3, 0.3]] == [False, False, False, True, True,
                                                                             True, True, False]
+
+
+def test_a_decision_for_an_old_frame_is_never_safe_whatever_the_backlog():
+    """The node's path under load: each frame waits a backlog before its callback (the age check at decide time),
+    then inference and the other decisions of the callback take more time before it is published; at_publish
+    with the clock at publishing turns every SAFE older than max_input_age into UNKNOWN | LEGS_STALE."""
+    rng = np.random.default_rng(16)
+    probs = list(rng.choice([0.1, 0.1, 0.1, 0.9], size=3000))
+    m = FallRiskMonitor(ScriptedPredictor(probs), CFG)
+    max_age = ns(CFG.max_input_age)
+    published = []  # (age at publish [ns], decision)
+    now = 0
+    for k in range(3000):
+        t = k * DT
+        backlog = ns(rng.choice([0.0, 0.01, 0.2, 0.24, 0.26]))  # the wait before the callback
+        now = max(now, ns(t) + backlog)
+        decisions = m.on_gait(gait(t), now=now) + m.on_com(com(t), now=now)
+        for d in decisions:
+            now += ns(rng.choice([0.0005, 0.005, 0.03]))  # inference, conversion, the publisher
+            published.append((now - d.stamp, m.at_publish(d, now)))
+    old = [d for age, d in published if age > max_age]
+    fresh = [d for age, d in published if age <= max_age]
+    assert len(old) > 300 and len(fresh) > 300
+    assert not any(d.state == SAFE for d in old)
+    assert any(d.state == SAFE for d in fresh) and any(d.state == FALL_RISK for d in old)
+    stale = [d for d in old if d.reasons == REASON_LEGS_STALE]
+    assert stale and all(d.state == UNKNOWN for d in stale)
+    assert m.counters["stale_at_publish"] > 0  # some were SAFE when decided, and only publishing made them old
+
+
+def test_at_publish_changes_only_a_safe_that_has_grown_old():
+    m = FallRiskMonitor(ScriptedPredictor([0.1] * 100), CFG)
+    d = run(m, 20)[-1]
+    assert d.state == SAFE
+    assert m.at_publish(d, d.stamp + ns(CFG.max_input_age)) is d  # exactly max_input_age: still fresh
+    late = m.at_publish(d, d.stamp + ns(CFG.max_input_age) + 1)
+    assert late.state == UNKNOWN and late.reasons == REASON_LEGS_STALE
+    assert late.stamp == d.stamp and late.probability == d.probability and late.frames_in_window == 20
+    assert m.counters["stale_at_publish"] == 1
+    warm = run(FallRiskMonitor(ScriptedPredictor([0.1] * 100), CFG), 3)[-1]
+    assert m.at_publish(warm, warm.stamp + ns(10.0)) is warm  # UNKNOWN stays as it is
+    # the window is kept: the next fresh frame is SAFE again, not warming up
+    nxt = m.on_gait(gait(20 * DT), now=ns(20 * DT)) + m.on_com(com(20 * DT), now=ns(20 * DT))
+    assert nxt[-1].state == SAFE and nxt[-1].frames_in_window == 21
