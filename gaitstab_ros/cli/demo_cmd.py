@@ -3,7 +3,10 @@
 Makes the deterministic sample bag if needed, launches ``config/graph.yaml`` with simulated time,
 replays the walk in lockstep, records the outputs, and prints the alarm timeline and the metrics against
 the bag's ground truth; writes the output bag and a figure. The graph and contract files, the output
-folder and files, and the input bag (``replay_cmd.checked_bag``) are checked before the graph starts.
+folder and files, and the input bag (``replay_cmd.checked_bag``) are checked before the graph starts. The
+graph runs in a DDS domain of its own and only its nodes' outputs are accepted, as with
+``gaitstab replay --graph`` (``replay_cmd``): a foreign publisher or the graph stopping ends the demo with a
+one-line error.
 """
 
 from __future__ import annotations
@@ -56,7 +59,7 @@ OUTPUT_BAG, GRAPH_LOG, FIGURE, SUMMARY = "output", "graph.log", "fall_risk.png",
 
 def run(args: argparse.Namespace) -> int:
     from gaitstab_ros.bag import BagError
-    from gaitstab_ros.cli.replay_cmd import check_outputs, checked_bag
+    from gaitstab_ros.cli.replay_cmd import check_outputs, checked_bag, graph_options
     from gaitstab_ros.launch import GraphError, Supervisor, load_graph
     from gaitstab_ros.replay.contract import ContractError, load_contract
     from gaitstab_ros.stability import replay_report as rr
@@ -79,10 +82,10 @@ def run(args: argparse.Namespace) -> int:
     checked = checked_bag(bag, contract)
     print(checked.line(), flush=True)
     out.mkdir(parents=True, exist_ok=True)
-    from gaitstab_ros.launch.domain import claim_domain
+    from gaitstab_ros.launch.domain import claim_domain, domain_line
 
     domain, chosen = claim_domain()  # before rclpy starts: the graph and the replayer share it
-    print(f"DDS domain {domain} ({'free on this host' if chosen else 'ROS_DOMAIN_ID'})", flush=True)
+    print(domain_line(domain, chosen), flush=True)
     from gaitstab_nodes.replay import Replayer, ReplayError
 
     out_bag = out / OUTPUT_BAG
@@ -96,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
               flush=True)
         try:
             with Supervisor(graph, env=dict(os.environ), log=log) as sup:  # __enter__ starts the nodes
-                with Replayer(contract) as rep:
+                with Replayer(contract, **graph_options(graph, sup)) as rep:
                     stats = rep.run(bag, out_bag, mode="lockstep", checked=checked)
                 if sup.poll() not in (None, 0):
                     raise CliError(f"the graph stopped during the replay (exit {sup.poll()}); see {logs}")
@@ -126,4 +129,4 @@ def run(args: argparse.Namespace) -> int:
     (out / SUMMARY).write_text(json.dumps({"replay": stats.to_dict("lockstep"), "metrics": summary},
                                           indent=1, default=float) + "\n")
     print(f"\nwrote {out_bag} (output bag), {fig} (figure), {out / SUMMARY}")
-    return 1 if stats.timeouts else 0
+    return 1 if stats.failed else 0

@@ -4,6 +4,12 @@ Everything that can be checked without a graph is checked before one starts (a o
 2, nothing started): the contract and graph files, that every output path can be written
 (:func:`check_outputs`), and the input bag against the contract (``check_bag``: it opens, reads through, has
 the contract's inputs with their types).
+
+With ``--graph`` the replay runs the graph in a DDS domain of its own (``launch.domain.claim_domain``:
+``ROS_DOMAIN_ID`` if set, else a free one; said in the output), accepts outputs only from that graph's nodes
+and ends at once, with a one-line error (exit code 2), when a foreign publisher appears on a recorded topic or
+the graph stops (:func:`graph_failure`). Exit code 1: a lockstep timeout, an input without its outputs or an
+input a graph subscriber cannot have received (the summary lists them), unless ``--allow-timeouts``.
 """
 
 from __future__ import annotations
@@ -12,9 +18,10 @@ import argparse
 import dataclasses
 import json
 import os
+import sys
 import tempfile
 from pathlib import Path
-from typing import Iterable
+from typing import Callable, Iterable
 
 from gaitstab_ros.cli import CliError
 from gaitstab_ros.paths import config_dir
@@ -31,7 +38,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--graph", type=Path, default=None,
                    help="start this graph file with use_sim_time (default: attach to a running graph)")
     p.add_argument("--summary-json", type=Path, default=None, help="write the summary as JSON here")
-    p.add_argument("--allow-timeouts", action="store_true", help="exit 0 even if lockstep waits timed out")
+    p.add_argument("--allow-timeouts", action="store_true",
+                   help="exit 0 even if lockstep waits timed out or inputs were left without their outputs")
 
 
 # -- output paths ----------------------------------------------------------------------------------------
@@ -112,6 +120,36 @@ def checked_bag(bag: Path, contract):
         raise CliError(str(exc)) from None
 
 
+def graph_failure(supervisor) -> Callable[[], str | None]:
+    """For the replayer: why the graph that ``supervisor`` runs has stopped (None while it runs)."""
+    from gaitstab_ros.launch import describe_exit
+
+    def failed() -> str | None:
+        code = supervisor.poll()
+        if code is None:
+            return None
+        dead = [f"node '{name}' {describe_exit(codes[-1])}" for name, codes in supervisor.exit_codes().items()
+                if codes and codes[-1] != 0]
+        return (f"the graph stopped during the replay (launcher exit code {code})"
+                + (f": {', '.join(dead)}" if dead else ""))
+    return failed
+
+
+def graph_node_names(graph) -> list[str]:
+    """The fully qualified names of the graph's nodes: the only publishers whose outputs a replay accepts."""
+    return [graph.fqn(n) for n in graph.nodes]
+
+
+def graph_options(graph, supervisor) -> dict:
+    """The Replayer's options for a graph that ``supervisor`` runs for it: whose outputs count, when the graph
+    has stopped, which nodes were respawned."""
+    def restarts() -> dict[str, int]:
+        return {graph.fqn(graph.node(name)): n for name, n in supervisor.restarts().items()}
+
+    return {"graph_nodes": graph_node_names(graph), "graph_failed": graph_failure(supervisor),
+            "graph_restarts": restarts}
+
+
 def run(args: argparse.Namespace) -> int:
     from gaitstab_ros.bag import BagError
     from gaitstab_ros.replay.contract import ContractError, load_contract
@@ -138,15 +176,17 @@ def run(args: argparse.Namespace) -> int:
 
     supervisor = None
     try:
+        options = {}
         if graph is not None:
             from gaitstab_ros.launch import Supervisor
-            from gaitstab_ros.launch.domain import claim_domain
+            from gaitstab_ros.launch.domain import claim_domain, domain_line
 
             domain, chosen = claim_domain()  # rclpy reads it when the replayer starts, below
-            print(f"DDS domain {domain} ({'free on this host' if chosen else 'ROS_DOMAIN_ID'})", flush=True)
+            print(domain_line(domain, chosen), flush=True)
             supervisor = Supervisor(graph, env=dict(os.environ))
             supervisor.start()
-        with Replayer(contract) as replayer:
+            options = graph_options(graph, supervisor)
+        with Replayer(contract, warn=lambda line: print(line, file=sys.stderr, flush=True), **options) as replayer:
             stats = replayer.run(args.bag, args.out, mode=args.mode, rate=args.rate, checked=checked)
     except (BagError, ReplayError) as exc:
         raise CliError(str(exc)) from None
@@ -159,6 +199,6 @@ def run(args: argparse.Namespace) -> int:
     if args.summary_json is not None:
         args.summary_json.parent.mkdir(parents=True, exist_ok=True)
         args.summary_json.write_text(json.dumps(stats.to_dict(args.mode), indent=2) + "\n")
-    if stats.timeouts and not args.allow_timeouts:
+    if stats.failed and not args.allow_timeouts:
         return 1
     return 0

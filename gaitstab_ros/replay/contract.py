@@ -4,7 +4,8 @@ topics are recorded, and which outputs each input message must cause (matched by
 Example (``config/replay.yaml``)::
 
     replay:
-      timeout: 2.0              # [s] lockstep wait for the outputs of one input message
+      timeout: 2.0              # [s] of silence of the graph (no output owed to an input came) before a
+                                # lockstep wait for the outputs of one input message gives up
       discovery_timeout: 30.0   # [s] wait for the graph's publishers/subscribers to appear
       inputs:
         - topic: /scan
@@ -15,7 +16,8 @@ Example (``config/replay.yaml``)::
         - {topic: /gait_state, type: gaitstab_msgs/msg/GaitState}
         - {topic: /fall_risk, type: gaitstab_msgs/msg/FallRisk, qos: reliable}
 
-Unknown keys are errors. Topic names are absolute. An input's ``type`` is what the bag must carry on it;
+Each input message that has ``expect`` owes those outputs with its own stamp: two inputs with one stamp owe
+twice as many (they are counted, not just seen). Unknown keys are errors. Topic names are absolute. An input's ``type`` is what the bag must carry on it;
 without one, the README's topic contract (:data:`DEFAULT_INPUT_TYPES`) gives it for the graph's own inputs.
 
 :func:`check_bag` is what a replay checks of its input bag before any graph starts: it opens, it is read

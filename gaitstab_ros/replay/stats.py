@@ -1,4 +1,5 @@
-"""Book-keeping of a replay: messages in/out per topic, per-output latency, lockstep timeouts."""
+"""Book-keeping of a replay: messages in/out per topic, per-output latency, lockstep timeouts, and every input
+left without the outputs the contract expects of it."""
 
 from __future__ import annotations
 
@@ -10,7 +11,8 @@ import numpy as np
 
 @dataclass
 class Timeout:
-    """A lockstep wait that ended before the expected outputs arrived."""
+    """A lockstep wait that ended (the graph silent for the contract's ``timeout``) before the expected
+    outputs arrived."""
 
     input_topic: str
     stamp_ns: int
@@ -23,9 +25,23 @@ class ReplayStats:
     messages_out: dict[str, int] = field(default_factory=lambda: defaultdict(int))
     latencies_s: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))
     timeouts: list[Timeout] = field(default_factory=list)
+    # inputs still without (all of) their outputs when the replay ended, one entry per input message: the
+    # truth of the run, in lockstep and realtime alike (a timed-out input whose outputs came late is not here)
+    unanswered: list[Timeout] = field(default_factory=list)
+    # outputs beyond what the inputs with their stamp expect (e.g. the predictor's heartbeats in a bag gap)
+    unexpected_out: dict[str, int] = field(default_factory=lambda: defaultdict(int))
+    # lockstep: inputs published while a subscriber the graph had on their topic was not matched (lost for it)
+    undelivered: dict[str, int] = field(default_factory=lambda: defaultdict(int))
     wall_s: float = 0.0
     bag_s: float = 0.0
-    first_message_retries: int = 0  # re-sends of the first input before the graph had answered anything
+    # re-sends of a driving input while the graph (or a node of it that was restarted) had answered nothing yet
+    first_message_retries: int = 0
+
+    @property
+    def failed(self) -> bool:
+        """Whether the run lost anything: a lockstep timeout, an input without its outputs, an input that a
+        subscriber of the graph cannot have received."""
+        return bool(self.timeouts or self.unanswered or self.undelivered)
 
     def latency_summary(self) -> dict[str, dict[str, float]]:
         out = {}
@@ -41,15 +57,20 @@ class ReplayStats:
         return out
 
     def to_dict(self, mode: str) -> dict:
+        def examples(items: list[Timeout]) -> list[dict]:
+            return [{"input": t.input_topic, "stamp_ns": t.stamp_ns, "missing": t.missing} for t in items[:20]]
+
         return {
             "mode": mode,
             "messages_in": dict(sorted(self.messages_in.items())),
             "messages_out": dict(sorted(self.messages_out.items())),
             "latency": self.latency_summary(),
             "timeouts": len(self.timeouts),
-            "timeout_examples": [
-                {"input": t.input_topic, "stamp_ns": t.stamp_ns, "missing": t.missing} for t in self.timeouts[:20]
-            ],
+            "timeout_examples": examples(self.timeouts),
+            "inputs_without_outputs": len(self.unanswered),
+            "inputs_without_outputs_examples": examples(self.unanswered),
+            "unexpected_outputs": dict(sorted(self.unexpected_out.items())),
+            "undelivered_inputs": dict(sorted(self.undelivered.items())),
             "first_message_retries": self.first_message_retries,
             "wall_s": round(self.wall_s, 3),
             "bag_s": round(self.bag_s, 3),
@@ -70,8 +91,17 @@ class ReplayStats:
                 extra = f"   latency p50 {s['p50_ms']:.2f} ms  p90 {s['p90_ms']:.2f} ms  p99 {s['p99_ms']:.2f} ms  max {s['max_ms']:.2f} ms"
             lines.append(f"    {t:<34} {n:>7}{extra}")
         lines.append(f"  lockstep timeouts: {len(self.timeouts)}"
-                     + (f" (first message re-sent {self.first_message_retries}x while the graph came up)"
+                     + (f" (an input re-sent {self.first_message_retries}x while the graph came up)"
                         if self.first_message_retries else ""))
         for t in self.timeouts[:5]:
             lines.append(f"    {t.input_topic} stamp {t.stamp_ns}: missing {t.missing}")
+        lines.append(f"  inputs without their outputs: {len(self.unanswered)}")
+        for t in self.unanswered[:5]:
+            lines.append(f"    {t.input_topic} stamp {t.stamp_ns}: missing {t.missing}")
+        if self.undelivered:
+            lines.append("  inputs published while a subscriber of the graph was not matched: "
+                         + ", ".join(f"{n} {t}" for t, n in sorted(self.undelivered.items())))
+        if self.unexpected_out:
+            lines.append("  outputs no input asked for (not an error): "
+                         + ", ".join(f"{n} {t}" for t, n in sorted(self.unexpected_out.items())))
         return "\n".join(lines)
