@@ -9,6 +9,7 @@ import time
 import uuid
 
 from gaitstab_ros.checks import CheckResult
+from gaitstab_ros.launch.dds import profile_line
 
 _TALKER = r"""
 import sys, time, rclpy
@@ -94,7 +95,7 @@ def check_dds_loopback(timeout: float = 15.0) -> CheckResult:
     domain = os.environ.get("ROS_DOMAIN_ID", "0")
     if got:
         return CheckResult("DDS pub/sub on loopback", True,
-                           f"matched in {got[0] - t0:.2f} s (ROS_DOMAIN_ID={domain})")
+                           f"matched in {got[0] - t0:.2f} s (ROS_DOMAIN_ID={domain}; {profile_line()})")
     why = (err or b"").decode(errors="replace").strip().splitlines()[-1:] or ["no message"]
     return CheckResult("DDS pub/sub on loopback", False, f"nothing received in {timeout:.0f} s: {why[0]}")
 

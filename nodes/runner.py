@@ -23,6 +23,8 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from gaitstab_ros.launch.dds import apply_discovery_profile
+
 _STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
@@ -42,6 +44,7 @@ def run_node(factory: Callable[[], Node], name: str, on_exit: Callable[[Node], N
     previous = {sig: signal.signal(sig, on_stop_signal) for sig in _STOP_SIGNALS}
     node = executor = None
     try:
+        apply_discovery_profile()  # before rclpy.init: Fast DDS reads it with its first participant
         rclpy.init(args=sys.argv if args is None else args)
         # the executor exists before the node says it is ready, so a SIGINT from then on ends spin()
         executor = SingleThreadedExecutor()

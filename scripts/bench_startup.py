@@ -245,13 +245,26 @@ def main(argv=None) -> int:
     ap.add_argument("--probe-age", type=float, default=4.0,
                     help="seconds the probe runs before the first start (past its initial DDS announcements)")
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--dds-profile", choices=("gaitstab", "default"), default="gaitstab",
+                    help="DDS discovery settings of the probe and the nodes: config/fastdds_discovery.xml (as the "
+                         "launcher and the nodes apply it) or Fast DDS's defaults (GAITSTAB_DDS_PROFILE=none)")
     args = ap.parse_args(argv)
+
+    from gaitstab_ros.launch.dds import PROFILE_VARS, apply_discovery_profile, profile_line
+
+    for var in PROFILE_VARS:  # one process reads its profile once: the probe and the nodes use the same
+        os.environ.pop(var, None)
+    if args.dds_profile == "default":
+        os.environ["GAITSTAB_DDS_PROFILE"] = "none"
+    else:
+        os.environ.pop("GAITSTAB_DDS_PROFILE", None)
+        apply_discovery_profile()
 
     from gaitstab_ros.launch.domain import claim_domain
 
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     print(f"load average {os.getloadavg()[0]:.2f} (1 min) on {os.cpu_count()} cores; nodes of "
-          f"{args.root or ROOT}", flush=True)
+          f"{args.root or ROOT}; {profile_line()}", flush=True)
     results, summaries = {}, []
     for name in args.nodes:
         env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}

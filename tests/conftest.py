@@ -13,6 +13,11 @@ from collections.abc import Mapping
 
 import pytest
 
+from gaitstab_ros.launch.dds import apply_discovery_profile
+
+# In-process participants of the tests (one Fast DDS factory per process reads it once) and every child.
+apply_discovery_profile()
+
 # Variables that would connect a test's graph to something outside it.
 _LEAKY_VARS = ("ROS_LOCALHOST_ONLY", "ROS_STATIC_PEERS", "ROS_DISCOVERY_SERVER")
 _SYSRANDOM = random.SystemRandom()  # unaffected by test seeding (hypothesis, pytest-randomly)
@@ -28,6 +33,7 @@ def ros_env(domain_id: int | None = None, base: Mapping[str, str] | None = None)
     env["ROS_DOMAIN_ID"] = str(_SYSRANDOM.randint(1, 100) if domain_id is None else domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["PYTHONUNBUFFERED"] = "1"
+    apply_discovery_profile(env)  # as the tools and nodes do: joins matched in < 0.5 s
     return env
 
 

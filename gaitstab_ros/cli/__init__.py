@@ -43,6 +43,10 @@ def main(argv: list[str] | None = None) -> int:
         if name == chosen:
             importlib.import_module(f"gaitstab_ros.cli.{modname}").add_arguments(p)
     args = parser.parse_args(argv)
+    # every participant this command makes, and the nodes it starts, discover each other quickly
+    from gaitstab_ros.launch.dds import apply_discovery_profile
+
+    apply_discovery_profile()
     module = importlib.import_module(f"gaitstab_ros.cli.{args._module}")
     try:
         return int(module.run(args) or 0)
