@@ -8,7 +8,8 @@ PIP := $(PY) -m pip --disable-pip-version-check
 # Keep DDS discovery on this host for everything make starts.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-MSG_SRCS := $(wildcard msg_defs/gaitstab_msgs/msg/*.msg) msg_defs/gaitstab_msgs/CMakeLists.txt msg_defs/gaitstab_msgs/package.xml
+MSG_SRCS := $(wildcard msg_defs/gaitstab_msgs/msg/*.msg) msg_defs/gaitstab_msgs/CMakeLists.txt msg_defs/gaitstab_msgs/package.xml msg_defs/wheel_fixups.cmake
+TF2MSG_SRCS := $(wildcard msg_defs/tf2_msgs/msg/*.msg) msg_defs/tf2_msgs/CMakeLists.txt msg_defs/tf2_msgs/package.xml msg_defs/wheel_fixups.cmake
 
 .PHONY: setup test demo doctor lock clean
 setup: $(VENV)/.stamp-project $(VENV)/.stamp-ros
@@ -38,7 +39,20 @@ $(VENV)/.stamp-msgs: $(MSG_SRCS) $(VENV)/.stamp-deps
 	$(PY) -c "from gaitstab_msgs.msg import GaitState, FallRisk, CenterOfMass, BodyKeypoints"
 	touch $@
 
-$(VENV)/.stamp-project: pyproject.toml $(VENV)/.stamp-msgs
+# tf2_msgs/msg/TFMessage (the type of /tf_static; no Jazzy wheel of tf2_msgs on PyPI): the same rosidl build from
+# Jazzy's definition, so its type hash is Jazzy's (docs/ros2.md). The import check loads the venv's own build.
+$(VENV)/.stamp-tf2msgs: $(TF2MSG_SRCS) $(VENV)/.stamp-deps
+	rm -rf build/msg_defs_tf2 && mkdir -p build/msg_defs_tf2
+	cd build/msg_defs_tf2 && AMENT_PREFIX_PATH=$(abspath $(VENV)) cmake $(abspath msg_defs/tf2_msgs) \
+		-DCMAKE_PREFIX_PATH=$(abspath $(VENV)) -DCMAKE_INSTALL_PREFIX=$(abspath $(VENV)) \
+		-DPython3_EXECUTABLE=$(abspath $(PY)) -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=Release > cmake.log \
+		|| { cat cmake.log; exit 1; }
+	cd build/msg_defs_tf2 && AMENT_PREFIX_PATH=$(abspath $(VENV)) $(MAKE) -j2 install > make.log 2>&1 \
+		|| { tail -50 make.log; exit 1; }
+	env -u PYTHONPATH $(PY) -c "from tf2_msgs.msg import TFMessage; from geometry_msgs.msg import TransformStamped; TFMessage(transforms=[TransformStamped()])"
+	touch $@
+
+$(VENV)/.stamp-project: pyproject.toml $(VENV)/.stamp-msgs $(VENV)/.stamp-tf2msgs
 	$(PIP) install -q --no-deps --no-build-isolation -e .
 	touch $@
 

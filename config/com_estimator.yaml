@@ -7,6 +7,9 @@
     base_frame: base_link
     camera_position: [0.15, 0.0, 1.05]
     camera_rpy: [0.0, -0.06, 3.141592653589793]
+    # the camera pose from /tf_static instead of camera_position, camera_rpy (docs/ros2.md)
+    extrinsics_from_tf_static: false
+    camera_frame: camera_color_optical_frame
     # -- pairing keypoint frames with depth images by stamp
     sync_tolerance: 0.015
     sync_max_age: 0.5

@@ -144,3 +144,5 @@
     diagnostics_period: 1.0
     # a scan whose stamp is older than this on the node clock when it reaches the node is counted late on /diagnostics (dropped scans are counted from gaps in the stamps); more than 1 late or dropped per second: a WARN [s] (0.001..60)
     max_input_delay: 0.1
+    # take the laser's pose from /tf_static (the chain of static transforms from frame_id to laser_frame; transient-local, reliable, depth 100 as tf2's static listener) instead of laser_x, laser_y, laser_yaw, which are used until it is found (and when it cannot be: logged, and shown on /diagnostics)
+    extrinsics_from_tf_static: false

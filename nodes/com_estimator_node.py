@@ -15,7 +15,14 @@ Publishes ``diagnostics`` (diagnostic_msgs/DiagnosticArray, status "com_estimato
 ``diagnostics_period``: per input stream (gait_state, depth images, body_keypoints) the inputs received, dropped
 (gaps in their stamps) and late (older than ``max_input_delay`` on the node clock when the callback starts), as
 counts and rates, and the pipeline's counters; WARN while a stream drops or is late more than once a second, or
-stops (the logic: :mod:`gaitstab_ros.com.input_health`).
+stops (the logic: :mod:`gaitstab_ros.com.input_health`); its key-values also say where the camera pose comes from
+("camera pose source") and what it is.
+
+With ``extrinsics_from_tf_static`` (default false) it subscribes ``/tf_static`` (tf2_msgs/TFMessage, tf2's static
+QoS) and takes the pose of ``camera_frame`` (the optical frame) in ``base_frame`` from the chain of static
+transforms (:mod:`gaitstab_ros.extrinsics`) instead of ``camera_position``, ``camera_rpy``, which are used until it
+is found: logged at INFO once per pose taken, a WARN when it differs from the parameters by more than 1 cm or
+1 deg; a bad transform (non-finite, not a unit quaternion) is a WARN and changes nothing (docs/ros2.md).
 
 Run: ``python -m gaitstab_nodes.com_estimator_node --ros-args --params-file config/com_estimator.yaml``
 (without the leg tracker: ``-r gait_state:=/ground_truth/gait_state`` on a simulated bag).
@@ -23,6 +30,7 @@ Run: ``python -m gaitstab_nodes.com_estimator_node --ros-args --params-file conf
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
 
@@ -39,25 +47,31 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image
 
 from gaitstab_msgs.msg import BodyKeypoints, CenterOfMass, GaitState
-from gaitstab_nodes.convert import (center_of_mass_to_msg, new_session_id, depth_from_msg, intrinsics_from_msg,
-                                    keypoints_from_msg, stamp_ns)
+from gaitstab_nodes.convert import (TF_STATIC_QOS, center_of_mass_to_msg, new_session_id, depth_from_msg,
+                                    intrinsics_from_msg, keypoints_from_msg, stamp_ns, static_transforms_from_msg)
 from gaitstab_nodes.params import declare_parameters
 from gaitstab_nodes.qos import STATE_QOS
 from gaitstab_nodes.runner import StartupError, run_node
 from gaitstab_ros.com.config import NODE_NAME, PARAMS, build_pipeline
 from gaitstab_ros.com.input_health import ComInputHealth
+from gaitstab_ros.com.transforms import CameraExtrinsics
 from gaitstab_ros.com.types import ComEstimate, ComStatus
+from gaitstab_ros.extrinsics import (COM_ESTIMATOR_PARAMS, WARN_ANGLE, WARN_DISTANCE, ExtrinsicsError,
+                                     TfStaticExtrinsics, camera_body_pose, camera_pose_difference, with_specs)
 from gaitstab_ros.params import ParameterError
 from gaitstab_ros.stamps import stamp_seconds
 
 _LOG_EVERY = 2000  # estimates between counter summaries in the log (50 s at 40 Hz)
+# the pipeline's parameters and the node's own (extrinsics_from_tf_static, camera_frame)
+SPECS = with_specs(PARAMS, COM_ESTIMATOR_PARAMS)
+_BY_NAME = {s.name: s for s in PARAMS}
 
 
 class ComEstimatorNode(Node):
     def __init__(self):
         super().__init__(NODE_NAME)
         try:
-            self.values = declare_parameters(self, PARAMS)
+            self.values = declare_parameters(self, SPECS)
             self.pipeline = build_pipeline(self.values)
         except ParameterError as exc:
             raise StartupError(str(exc)) from None
@@ -73,12 +87,71 @@ class ComEstimatorNode(Node):
         self.create_subscription(BodyKeypoints, "body_keypoints", self.on_keypoints, qos_profile_sensor_data)
         self.create_subscription(GaitState, "gait_state", self.on_gait_state, STATE_QOS)
         self.create_timer(self.values["diagnostics_period"], self.on_diagnostics)
+        self.extrinsics: TfStaticExtrinsics | None = None
+        self.camera_source = "parameters"  # where the camera pose in use comes from (diagnostics)
+        self._taken: str | None = None  # the chain of the /tf_static pose in use, if any
+        if self.values["extrinsics_from_tf_static"]:
+            self._subscribe_tf_static()
         v = self.values
         self.get_logger().info(
             f"CoM UKF '{v['motion_model']}' (sigma_v {v['sigma_v']} m/s, sigma_omega {v['sigma_omega']} rad/s, "
             f"obs sigma {v['obs_sigma']} m); camera at {v['camera_position']} m, rpy {v['camera_rpy']} rad in "
             f"{self.frame_id}; predicting through camera gaps up to {v['prediction_horizon']} s (then STALE); "
             f"session {self.session_id}")
+        if self.extrinsics is not None:
+            self.get_logger().info(
+                f"extrinsics_from_tf_static: waiting for {self.frame_id} -> {v['camera_frame']} on /tf_static; the "
+                "camera pose of the parameters is used until then")
+
+    # -- camera pose from /tf_static -------------------------------------------------------------------
+    def _subscribe_tf_static(self) -> None:
+        try:
+            from tf2_msgs.msg import TFMessage
+        except ImportError as exc:
+            raise StartupError(f"extrinsics_from_tf_static needs the tf2_msgs messages ({exc}): run `make setup`, "
+                               "which builds them (msg_defs/tf2_msgs)") from None
+        try:
+            self.extrinsics = TfStaticExtrinsics(self.frame_id, self.values["camera_frame"])
+        except ExtrinsicsError as exc:
+            raise StartupError(f"extrinsics_from_tf_static needs base_frame and camera_frame: {exc}") from None
+        self.camera_source = "parameters (waiting for /tf_static)"
+        self.create_subscription(TFMessage, "/tf_static", self.on_tf_static, TF_STATIC_QOS)
+
+    def on_tf_static(self, msg) -> None:
+        log = self.get_logger()
+        try:
+            update = self.extrinsics.add(static_transforms_from_msg(msg))
+            for why in update.rejected:
+                log.warning(f"/tf_static: transform rejected: {why}")
+            if update.pose is None:
+                if self.extrinsics.pose is None:
+                    self.camera_source = f"parameters (not on /tf_static yet: {update.problem})"
+                return
+            chain = self.extrinsics.chain
+            old = self.pipeline.measurer.extrinsics
+            try:
+                position, rpy = camera_body_pose(update.pose)
+                position = _BY_NAME["camera_position"].validate(list(position))  # the parameters' ranges
+                rpy = _BY_NAME["camera_rpy"].validate(list(rpy))
+            except ParameterError as exc:
+                log.warning(f"/tf_static: the camera pose {chain} ({update.pose.describe()}) is not used: {exc}")
+                self.camera_source = (f"/tf_static ({self._taken}); a newer pose was rejected: {exc}" if self._taken
+                                      else f"parameters (the /tf_static pose was rejected: {exc})")
+                return
+            self.pipeline.measurer.extrinsics = CameraExtrinsics(tuple(position), tuple(rpy))
+            self._taken = chain
+            self.camera_source = f"/tf_static ({chain})"
+            log.info(f"camera pose from /tf_static ({chain}): camera_position [{position[0]:.3f}, {position[1]:.3f}, "
+                     f"{position[2]:.3f}] m, camera_rpy [{rpy[0]:.3f}, {rpy[1]:.3f}, {rpy[2]:.3f}] rad (of the body "
+                     f"frame; optical frame {update.pose.describe()}); it was {list(old.position)}, {list(old.rpy)}")
+            p = self.values
+            d, a = camera_pose_difference(position, rpy, p["camera_position"], p["camera_rpy"])
+            if d > WARN_DISTANCE or a > WARN_ANGLE:
+                log.warning(f"the camera pose on /tf_static differs from camera_position, camera_rpy by {100 * d:.1f} "
+                            f"cm and {math.degrees(a):.1f} deg: the parameters are wrong for this robot (or its URDF "
+                            "is); the /tf_static pose is used")
+        except Exception as exc:  # noqa: BLE001 - never die on a /tf_static message
+            log.warning(f"/tf_static message rejected: {type(exc).__name__}: {exc}", throttle_duration_sec=5.0)
 
     def _now(self) -> float:
         """The node clock [s] (simulated time under replay)."""
@@ -136,8 +209,15 @@ class ComEstimatorNode(Node):
         except Exception as exc:  # noqa: BLE001
             self._warn("diagnostics", exc)
             return
+        ext = self.pipeline.measurer.extrinsics
+        values = [*r.values, ("camera pose source", self.camera_source),
+                  ("camera pose (camera_position [m]; camera_rpy [rad])",
+                   "{:.3f}, {:.3f}, {:.3f}; {:.3f}, {:.3f}, {:.3f}".format(*ext.position, *ext.rpy))]
+        if self.extrinsics is not None:
+            values += [("/tf_static messages", str(self.extrinsics.messages)),
+                       ("/tf_static transforms rejected", str(self.extrinsics.rejected))]
         st = DiagnosticStatus(name=f"{self.get_name()}: inputs", hardware_id="gaitstab", level=bytes([int(r.level)]),
-                              message=r.message, values=[KeyValue(key=k, value=v) for k, v in r.values])
+                              message=r.message, values=[KeyValue(key=k, value=v) for k, v in values])
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
         self.diag_pub.publish(arr)

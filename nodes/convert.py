@@ -211,3 +211,27 @@ def markers_to_msg(v, stamp: Time, frame_id: str = "base_link", ns: str = "gaits
         com.action = Marker.DELETE
     out.markers.append(com)
     return out
+
+
+# ==========================================================================================================
+# tf2_msgs/TFMessage (/tf_static)  ->  transforms for gaitstab_ros.extrinsics                (sensor extrinsics)
+# The nodes import tf2_msgs only when extrinsics_from_tf_static is set (msg_defs/tf2_msgs, docs/ros2.md).
+# ==========================================================================================================
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+
+# tf2_ros' StaticListenerQoS (transient local, reliable, keep last 100), which a TransformListener uses: a late
+# subscriber still gets every publisher's latched message. (Its place would be nodes/qos.py.)
+TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def static_transforms_from_msg(msg: Any) -> list[tuple[str, str, tuple[float, float, float],
+                                                       tuple[float, float, float, float]]]:
+    """A TFMessage's transforms as ``(parent, child, (x, y, z), (qx, qy, qz, qw))``, unchecked (the core's
+    :func:`gaitstab_ros.extrinsics.check_transform` accepts or rejects each)."""
+    out = []
+    for t in msg.transforms:
+        tr, q = t.transform.translation, t.transform.rotation
+        out.append((str(t.header.frame_id), str(t.child_frame_id), (float(tr.x), float(tr.y), float(tr.z)),
+                    (float(q.x), float(q.y), float(q.z), float(q.w))))
+    return out

@@ -10,13 +10,22 @@ Publishes ``diagnostics`` (diagnostic_msgs/DiagnosticArray, status "leg_tracker:
 ``diagnostics_period``: WARN with what to fix when scans are invalid, come in another frame than
 ``laser_frame``, stop, are dropped (gaps in their stamps) or late (older than ``max_input_delay`` on the node
 clock when the callback starts), or when leg candidates are seen outside the region of interest but none inside
-for ``roi_warn_after`` (the logic: :mod:`gaitstab_ros.legs.scan_health`; docs/legs.md).
+for ``roi_warn_after`` (the logic: :mod:`gaitstab_ros.legs.scan_health`; docs/legs.md). Its key-values also say
+where the laser pose comes from ("laser pose source") and what it is.
+
+With ``extrinsics_from_tf_static`` (default false) it subscribes ``/tf_static`` (tf2_msgs/TFMessage, tf2's static
+QoS) and takes the laser's pose in ``frame_id`` from the chain of static transforms to ``laser_frame``
+(:mod:`gaitstab_ros.extrinsics`) instead of ``laser_x``, ``laser_y``, ``laser_yaw``, which are used until it is
+found: logged at INFO once per pose taken, a WARN when it differs from the parameters by more than 1 cm or
+1 deg; a bad transform (non-finite, not a unit quaternion) or a tilted laser is a WARN and changes nothing.
+Taking a new pose restarts the tracks (docs/ros2.md).
 
 Run: ``python -m gaitstab_nodes.leg_tracker_node --ros-args --params-file config/leg_tracker.yaml``
 """
 
 from __future__ import annotations
 
+import math
 import sys
 
 import numpy as np
@@ -26,10 +35,13 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 
 from gaitstab_msgs.msg import GaitState
-from gaitstab_nodes.convert import gait_state_to_msg, laser_scan_from_msg, new_session_id
+from gaitstab_nodes.convert import (TF_STATIC_QOS, gait_state_to_msg, laser_scan_from_msg, new_session_id,
+                                    static_transforms_from_msg)
 from gaitstab_nodes.params import declare_parameters
 from gaitstab_nodes.qos import STATE_QOS
 from gaitstab_nodes.runner import StartupError, run_node
+from gaitstab_ros.extrinsics import (LEG_TRACKER_PARAMS, WARN_ANGLE, WARN_DISTANCE, ExtrinsicsError,
+                                     TfStaticExtrinsics, laser_pose_difference, planar_laser_pose, with_specs)
 from gaitstab_ros.legs.config import NODE_NAME, PARAMS, LegTrackerConfig
 from gaitstab_ros.legs.estimate import GaitEstimate
 from gaitstab_ros.legs.scan_health import ScanHealth, scan_problem
@@ -37,15 +49,22 @@ from gaitstab_ros.legs.tracker import LegTracker
 from gaitstab_ros.params import ParameterError
 from gaitstab_ros.stamps import stamp_seconds
 
+# the tracker's parameters and the node's own (extrinsics_from_tf_static)
+SPECS = with_specs(PARAMS, LEG_TRACKER_PARAMS)
+_TRACKER_NAMES = {s.name for s in PARAMS}
+
 
 class LegTrackerNode(Node):
     def __init__(self):
         super().__init__(NODE_NAME)
         try:
-            self.config = LegTrackerConfig.from_values(declare_parameters(self, PARAMS))
+            values = declare_parameters(self, SPECS)
+            self.config = LegTrackerConfig.from_values({k: v for k, v in values.items() if k in _TRACKER_NAMES})
         except ParameterError as exc:
             raise StartupError(str(exc)) from None
-        self.tracker = LegTracker(self.config, np.random.default_rng(self.config.seed))
+        self.params_laser_pose = (self.config.laser_x, self.config.laser_y, self.config.laser_yaw)
+        self.rng = np.random.default_rng(self.config.seed)
+        self.tracker = LegTracker(self.config, self.rng)
         self.pub = self.create_publisher(GaitState, "gait_state", STATE_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.health = ScanHealth(self.config.laser_frame, self.config.roi_warn_after,
@@ -54,10 +73,76 @@ class LegTrackerNode(Node):
         self.create_timer(self.config.diagnostics_period, self.on_diagnostics)
         self.scans = 0
         self.session_id = new_session_id()  # in every gait_state: consumers see a restart
+        self.extrinsics: TfStaticExtrinsics | None = None
+        self.laser_source = "parameters"  # where the laser pose in use comes from (diagnostics)
+        self._taken: str | None = None  # the chain of the /tf_static pose in use, if any
+        if values["extrinsics_from_tf_static"]:
+            self._subscribe_tf_static()
         self.get_logger().info(
             f"tracking legs: {self.config.particles_per_mode} particles per leg and phase, laser at "
             f"({self.config.laser_x:.3f}, {self.config.laser_y:.3f}, yaw {self.config.laser_yaw:.3f}) in "
             f"{self.config.frame_id}; session {self.session_id}")
+        if self.extrinsics is not None:
+            self.get_logger().info(
+                f"extrinsics_from_tf_static: waiting for {self.config.frame_id} -> {self.config.laser_frame} on "
+                "/tf_static; the laser pose of the parameters is used until then")
+
+    # -- laser pose from /tf_static --------------------------------------------------------------------
+    def _subscribe_tf_static(self) -> None:
+        try:
+            from tf2_msgs.msg import TFMessage
+        except ImportError as exc:
+            raise StartupError(f"extrinsics_from_tf_static needs the tf2_msgs messages ({exc}): run `make setup`, "
+                               "which builds them (msg_defs/tf2_msgs)") from None
+        try:
+            self.extrinsics = TfStaticExtrinsics(self.config.frame_id, self.config.laser_frame)
+        except ExtrinsicsError as exc:
+            raise StartupError(f"extrinsics_from_tf_static needs frame_id and laser_frame: {exc}") from None
+        self.laser_source = "parameters (waiting for /tf_static)"
+        self.create_subscription(TFMessage, "/tf_static", self.on_tf_static, TF_STATIC_QOS)
+
+    def on_tf_static(self, msg) -> None:
+        log = self.get_logger()
+        try:
+            update = self.extrinsics.add(static_transforms_from_msg(msg))
+            for why in update.rejected:
+                log.warning(f"/tf_static: transform rejected: {why}")
+            if update.pose is None:
+                if self.extrinsics.pose is None:
+                    self.laser_source = f"parameters (not on /tf_static yet: {update.problem})"
+                return
+            chain = self.extrinsics.chain
+            try:
+                x, y, yaw = planar_laser_pose(update.pose)
+                config = self.config.replace(laser_x=x, laser_y=y, laser_yaw=yaw)  # validated as parameters
+            except (ExtrinsicsError, ParameterError) as exc:
+                log.warning(f"/tf_static: the laser pose {chain} ({update.pose.describe()}) is not used: {exc}; "
+                            f"keeping ({self.config.laser_x:.3f}, {self.config.laser_y:.3f}, yaw "
+                            f"{self.config.laser_yaw:.3f})")
+                self.laser_source = (f"/tf_static ({self._taken}); a newer pose was rejected: {exc}" if self._taken
+                                     else f"parameters (the /tf_static pose was rejected: {exc})")
+                return
+            self._use_config(config)
+            self._taken = chain
+            self.laser_source = f"/tf_static ({chain})"
+            log.info(f"laser pose from /tf_static ({chain}): x {x:.3f} m, y {y:.3f} m, yaw {yaw:.3f} rad (full "
+                     f"pose {update.pose.describe()}); the parameters had ({self.params_laser_pose[0]:.3f}, "
+                     f"{self.params_laser_pose[1]:.3f}, yaw {self.params_laser_pose[2]:.3f}); tracks restart")
+            d, a = laser_pose_difference((x, y, yaw), self.params_laser_pose)
+            if d > WARN_DISTANCE or a > WARN_ANGLE:
+                log.warning(f"the laser pose on /tf_static differs from laser_x, laser_y, laser_yaw by {100 * d:.1f} "
+                            f"cm and {math.degrees(a):.1f} deg: the parameters are wrong for this robot (or its URDF "
+                            "is); the /tf_static pose is used")
+        except Exception as exc:  # never die on a /tf_static message
+            log.warning(f"/tf_static message rejected: {type(exc).__name__}: {exc}", throttle_duration_sec=5.0)
+
+    def _use_config(self, config: LegTrackerConfig) -> None:
+        """Track with ``config`` (another laser pose) from the next scan on: a fresh tracker on the same random
+        stream, with the restart counts so far."""
+        restarts = self.tracker.resets
+        self.config = config
+        self.tracker = LegTracker(config, self.rng)
+        self.tracker.resets.update(restarts)
 
     def _now(self) -> float:
         """The node clock [s] (simulated time under replay)."""
@@ -98,9 +183,15 @@ class LegTrackerNode(Node):
 
     def on_diagnostics(self) -> None:
         r = self.health.report(self._now())
+        values = [*r.values, ("laser pose source", self.laser_source),
+                  ("laser pose (x [m], y [m], yaw [rad])",
+                   f"{self.config.laser_x:.3f}, {self.config.laser_y:.3f}, {self.config.laser_yaw:.3f}")]
+        if self.extrinsics is not None:
+            values += [("/tf_static messages", str(self.extrinsics.messages)),
+                       ("/tf_static transforms rejected", str(self.extrinsics.rejected))]
         st = DiagnosticStatus(name=f"{self.get_name()}: scans and tracks", hardware_id="gaitstab",
                               level=bytes([int(r.level)]), message=r.message,
-                              values=[KeyValue(key=k, value=v) for k, v in r.values])
+                              values=[KeyValue(key=k, value=v) for k, v in values])
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
         self.diag_pub.publish(arr)

@@ -114,6 +114,10 @@ PARAMS: list[ParamSpec] = [
               "pipeline counters)", minimum=0.05, maximum=60.0, unit="s"),
 ]
 
+from gaitstab_ros.extrinsics import COM_ESTIMATOR_PARAMS  # noqa: E402  (the node's /tf_static switch)
+
+PARAMS += COM_ESTIMATOR_PARAMS
+
 DETECTOR_PARAMS: list[ParamSpec] = [
     ParamSpec("static_image_mode", False, "run MediaPipe's person detector on every frame (slower) instead "
               "of tracking the previous frame's landmarks"),

@@ -201,6 +201,9 @@ PARAMS: list[ParamSpec] = [
               "1 late or dropped per second: a WARN", minimum=0.001, maximum=60.0, unit="s"),
 ]
 
+from gaitstab_ros.extrinsics import LEG_TRACKER_PARAMS  # noqa: E402  (the node's /tf_static switch)
+
+PARAMS += LEG_TRACKER_PARAMS
 _BY_NAME = {p.name: p for p in PARAMS}
 
 

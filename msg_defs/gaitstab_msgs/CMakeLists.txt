@@ -9,21 +9,8 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(builtin_interfaces REQUIRED)
 
-# The wheels' exported *__rosidl_generator_py targets carry the include path of the machine the
-# wheels were built on (/opt/python/...). Point them at this interpreter's headers instead.
-foreach(_pkg std_msgs builtin_interfaces)
-  set(_tgt ${_pkg}::${_pkg}__rosidl_generator_py)
-  if(TARGET ${_tgt})
-    get_target_property(_inc ${_tgt} INTERFACE_INCLUDE_DIRECTORIES)
-    if(_inc)
-      list(FILTER _inc EXCLUDE REGEX "^/opt/python/")
-    else()
-      set(_inc "")
-    endif()
-    list(APPEND _inc ${Python3_INCLUDE_DIRS} ${Python3_NumPy_INCLUDE_DIRS})
-    set_target_properties(${_tgt} PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_inc}")
-  endif()
-endforeach()
+include(${CMAKE_CURRENT_LIST_DIR}/../wheel_fixups.cmake)
+gaitstab_point_wheel_targets_at_this_python(std_msgs builtin_interfaces)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/LegState.msg"
