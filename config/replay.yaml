@@ -2,7 +2,7 @@
 # and which outputs each input message must cause (matched by header.stamp) in lockstep mode:
 # every scan gives one gait_state, one com_state and one fall_risk with the scan's stamp (each scan its own,
 # also when two scans share a stamp). The camera topics drive no outputs: they are published, in bag order,
-# before the scans that follow them (gaitstab_nodes.replay says how that order reaches the com_estimator).
+# before the scans that follow them (gaitstab_ros.rostools.replay says how that order reaches the com_estimator).
 replay:
   timeout: 3.0          # [s] of the graph's silence (no owed output), not of wall time, before a wait gives up
   discovery_timeout: 60.0

@@ -23,6 +23,14 @@ NODE_PARAM_SPECS: dict[str, str] = {
     "com_estimator": "gaitstab_ros.com.config:PARAMS",
     "pose_detector": "gaitstab_ros.com.config:DETECTOR_PARAMS",
 }
+# Node name -> "module:CLASS" of the typed config generated from those specs (gaitstab_ros.params.config_class): it
+# validates a node's values the way the node does at start-up, each by its spec and then the rules between them.
+NODE_CONFIGS: dict[str, str] = {
+    "stability_predictor": "gaitstab_ros.stability.config:StabilityConfig",
+    "leg_tracker": "gaitstab_ros.legs.config:LegTrackerConfig",
+    "com_estimator": "gaitstab_ros.com.config:ComEstimatorConfig",
+    "pose_detector": "gaitstab_ros.com.config:PoseDetectorConfig",
+}
 
 CHECKSUM_FILE = "SHA256SUMS"
 
@@ -74,8 +82,15 @@ def check_models(models: Path | None = None) -> list[CheckResult]:
 
 
 def _specs(ref: str):
+    """The object a ``"module:ATTRIBUTE"`` reference names (a spec list of NODE_PARAM_SPECS, a config class of
+    NODE_CONFIGS)."""
     module, attr = ref.split(":")
     return getattr(importlib.import_module(module), attr)
+
+
+def config_class_of(node: str):
+    """The typed config class of a node of ``NODE_CONFIGS``."""
+    return _specs(NODE_CONFIGS[node])
 
 
 def check_config_file(path: Path) -> CheckResult:
@@ -102,8 +117,13 @@ def check_config_file(path: Path) -> CheckResult:
         for key in doc:
             node = key.strip("/")
             read_params_file(path, node)  # structure
-            if node in NODE_PARAM_SPECS:
-                load_params_file(path, node, _specs(NODE_PARAM_SPECS[node]))
+            if node in NODE_CONFIGS:
+                cls = config_class_of(node)
+                values = load_params_file(path, node, cls.SPECS)  # each value by its spec (the message names the file)
+                try:
+                    cls.from_values(values)  # then the rules between them, as the node checks them at start-up
+                except ParameterError as exc:
+                    return CheckResult(name, False, f"{path}: {exc}")
                 checked.append(node)
         detail = f"parameters for {', '.join(k.strip('/') for k in doc)}"
         if checked:

@@ -41,8 +41,8 @@ MAX_LASER_TILT = math.radians(10.0)
 WARN_DISTANCE = 0.01  # [m]
 WARN_ANGLE = math.radians(1.0)  # [rad]
 
-# Columns: the camera optical frame's x (right), y (down), z (forward) in the camera body frame (REP 103; the
-# same matrix as gaitstab_ros.com.transforms.R_BODY_OPTICAL, which the CoM estimator composes with camera_rpy).
+# Columns: the camera optical frame's x (right), y (down), z (forward) in the camera body frame (REP 103; the CoM
+# estimator composes it with camera_rpy: gaitstab_ros.com.transforms).
 R_BODY_OPTICAL = np.array([[0.0, 0.0, 1.0],
                            [-1.0, 0.0, 0.0],
                            [0.0, -1.0, 0.0]])
@@ -117,13 +117,19 @@ class SensorPose(NamedTuple):
 
 # ---------------------------------------------------------------------------------------------- rotations
 def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """R = Rz(yaw) @ Ry(pitch) @ Rx(roll) (URDF ``rpy``)."""
+    """R = Rz(yaw) @ Ry(pitch) @ Rx(roll) (URDF ``rpy``: roll about x, then pitch about y, then yaw about z, fixed
+    axes): the project's one roll-pitch-yaw rotation, used by the CoM estimator's camera pose
+    (:class:`gaitstab_ros.com.transforms.CameraExtrinsics`), the simulator's sensor mounts
+    (:meth:`gaitstab_ros.sim.scene.Pose.rotation`) and the /tf_static checks here. It is computed as that product of
+    the three elementary rotations, in that order: the CoM estimates and the simulated bags were made with its
+    rounding (a closed-form matrix differs in the last bit)."""
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
     cy, sy = math.cos(yaw), math.sin(yaw)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    return rz @ ry @ rx
 
 
 def rpy_from_rotation(r: np.ndarray) -> tuple[float, float, float]:
@@ -143,6 +149,14 @@ def rotation_quaternion(q: Sequence[float]) -> np.ndarray:
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def quaternion_yaw(q) -> float:
+    """The yaw [rad] of a quaternion, atan2(2 (w z + x y), 1 - 2 (y^2 + z^2)) (the heading of the rotated x axis for a
+    rotation about z): ``q`` is anything with fields ``x``, ``y``, ``z``, ``w`` (a geometry_msgs/Quaternion of rclpy
+    or rosbags) or a sequence (x, y, z, w)."""
+    x, y, z, w = (q.x, q.y, q.z, q.w) if hasattr(q, "w") else q
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def quaternion_rpy(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:

@@ -5,6 +5,16 @@ them with descriptors and ranges; offline tools (evaluation, dataset building) l
 through :func:`load_params_file` with the same validation, so a node and its offline twin cannot disagree.
 A key in a parameters file that no spec declares is an error, never silently ignored.
 
+One config pattern: a spec list is the single source of a node's parameter names, types, units, ranges and
+defaults, and :func:`config_class` generates its typed view from it, a frozen dataclass (``LegTrackerConfig``,
+``ComEstimatorConfig``, ``StabilityConfig``, ``MonitorConfig``) with ``from_values``, ``from_file``,
+``defaults``, ``replace``, ``as_dict``. Rules between parameters (``depth_min < depth_max``, ``off_threshold <=
+on_threshold``, ...) are :class:`Check`\\ s attached to the spec set; the generated config runs the specs and the
+checks whenever one is made, so the nodes (``gaitstab_nodes.params.declare_config``, at start-up and for every
+run-time change), ``gaitstab doctor`` and the offline tools validate the same way, in one place.
+:func:`ros_args_parameters` reads the values a node is given on its command line (``--params-file``, ``-p``) as
+rcl resolves them, so the nodes need no private rclpy state.
+
 Params files are read here for everyone (node start-up, ``gaitstab launch``, ``gaitstab doctor``, offline
 tools) with the checks rcl would otherwise make late or with a traceback: YAML errors are one line naming
 the file, line and column (:func:`read_yaml`); the file's structure and values are checked as rcl's parser
@@ -15,12 +25,14 @@ naming the sections found and the node (:func:`check_params_sections`, with a di
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import math
 import re
+import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, ClassVar, Mapping, Self, Sequence
 
 import yaml
 
@@ -362,3 +374,242 @@ def read_params_file(path: Path | str, node_name: str) -> dict[str, Any]:
 def load_params_file(path: Path | str, node_name: str, specs: Sequence[ParamSpec]) -> dict[str, Any]:
     """Validated parameters of one node from a params file (defaults for what the file omits)."""
     return validate_all(specs, read_params_file(path, node_name), source=str(path))
+
+
+# -- cross-parameter checks -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Check:
+    """A rule over several parameters of one spec set: ``problem(values)`` is None when they fit together, else
+    the reason (one line naming the parameters). ``values`` reads the parameters as attributes (a typed config).
+
+    A check belongs to the spec set that names all of ``names``; a config made from a part of the set (the
+    stability monitor's from the predictor's) runs the checks whose names it has."""
+
+    names: tuple[str, ...]
+    problem: Callable[[Any], str | None]
+
+    def __call__(self, values: Any) -> str | None:
+        return self.problem(values)
+
+    def run(self, values: Any) -> None:
+        """Raise :class:`ParameterError` with the reason if the rule is broken."""
+        reason = self.problem(values)
+        if reason is not None:
+            raise ParameterError(reason)
+
+
+def cross_check(*names: str) -> Callable[[Callable[[Any], str | None]], Check]:
+    """Decorator: the function (``values -> reason or None``) as a :class:`Check` over ``names``."""
+    def make(fn: Callable[[Any], str | None]) -> Check:
+        return Check(tuple(names), fn)
+    return make
+
+
+# -- typed configs generated from the specs -----------------------------------------------------------------
+_PY_TYPES = {"bool": bool, "integer": int, "double": float, "string": str}
+
+
+def _py_type(spec: ParamSpec) -> Any:
+    kind = spec.kind
+    if kind.endswith("_array") and kind.removesuffix("_array") in _PY_TYPES:
+        return tuple[_PY_TYPES[kind.removesuffix("_array")], ...]
+    return _PY_TYPES.get(kind, Any)
+
+
+def _freeze(value: Any) -> Any:
+    """A validated value as a config field holds it: lists become tuples (a config is immutable, hashable)."""
+    return tuple(value) if isinstance(value, list) else value
+
+
+def _thaw(value: Any) -> Any:
+    """A field's value as a parameter value (what ROS and the specs take): tuples become lists."""
+    return list(value) if isinstance(value, tuple) else value
+
+
+class Config:
+    """Base of the typed configs :func:`config_class` makes: a frozen dataclass with one field per
+    :class:`ParamSpec` (its name, its type, its default), validated when it is made, whatever the way: each field
+    by its spec (type, range, choices, length; an int is taken for a double, a list for a tuple), then the spec
+    set's cross-parameter checks (:class:`Check`), all raising :class:`ParameterError` with the parameter's name.
+
+    Made from parameter values (:meth:`from_values`: defaults for the missing ones, an unknown name is an error
+    with a did-you-mean), a params file (:meth:`from_file`, the node's section), the defaults (:meth:`defaults`),
+    another config that has the fields (:meth:`from_config`), or keyword arguments as any dataclass.
+    """
+
+    SPECS: ClassVar[tuple[ParamSpec, ...]] = ()
+    CHECKS: ClassVar[tuple[Check, ...]] = ()
+    NODE_NAME: ClassVar[str | None] = None
+
+    def __post_init__(self) -> None:
+        for spec in self.SPECS:
+            object.__setattr__(self, spec.name, _freeze(spec.validate(_thaw(getattr(self, spec.name)))))
+        for check in self.CHECKS:
+            check.run(self)
+
+    # -- construction ------------------------------------------------------------------------------------
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        return tuple(s.name for s in cls.SPECS)
+
+    @classmethod
+    def spec(cls, name: str) -> ParamSpec:
+        for s in cls.SPECS:
+            if s.name == name:
+                return s
+        raise KeyError(name)
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any], *, source: str = "") -> Self:
+        """From parameter values by name (missing ones take their defaults; ROS builtins such as use_sim_time are
+        ignored); ``source`` is named in the message of a value its spec refuses."""
+        v = validate_all(cls.SPECS, dict(values), source=source)
+        return cls(**v)
+
+    @classmethod
+    def from_file(cls, path: Path | str, overrides: Mapping[str, Any] | None = None) -> Self:
+        """From a ROS 2 params file (the sections for ``NODE_NAME``), then ``overrides`` on top."""
+        if cls.NODE_NAME is None:
+            raise TypeError(f"{cls.__name__} belongs to no node: it cannot read a params file")
+        values = load_params_file(path, cls.NODE_NAME, cls.SPECS)
+        values.update(overrides or {})
+        return cls.from_values(values)
+
+    @classmethod
+    def defaults(cls) -> Self:
+        """Every parameter at its spec's default."""
+        return cls()
+
+    @classmethod
+    def default(cls, **overrides: Any) -> Self:
+        """The defaults with ``overrides`` (validated, unknown names refused)."""
+        return cls.from_values(overrides)
+
+    @classmethod
+    def from_config(cls, other: Any) -> Self:
+        """This config's fields taken from ``other`` (a config or a values mapping with at least these names)."""
+        get = other.__getitem__ if isinstance(other, Mapping) else (lambda n: getattr(other, n))
+        return cls(**{n: get(n) for n in cls.names()})
+
+    def replace(self, **changes: Any) -> Self:
+        """A copy with some parameters changed, validated again (an unknown name is an error)."""
+        return type(self).from_values({**self.as_dict(), **changes})
+
+    # -- reading -----------------------------------------------------------------------------------------
+    def as_dict(self) -> dict[str, Any]:
+        """The parameter values by name, as ROS and the specs take them (arrays as lists)."""
+        return {n: _thaw(getattr(self, n)) for n in self.names()}
+
+    def changes(self, other: "Config") -> dict[str, tuple[Any, Any]]:
+        """``{name: (this value, other's value)}`` for the parameters that differ."""
+        return {n: (getattr(self, n), getattr(other, n)) for n in self.names() if getattr(self, n) != getattr(other, n)}
+
+    def check(self) -> None:
+        """Validate again (each field by its spec, then the checks): a config is validated when it is made, so
+        this raises only for one changed behind the dataclass's back."""
+        Config.__post_init__(self)
+
+
+def config_class(specs: Sequence[ParamSpec] | str, *args: Any, checks: Sequence[Check] = (),
+                 node: str | None = None) -> Any:
+    """A typed config generated from ``specs``: the one source of names, types, units, ranges and defaults.
+
+    As a class decorator, ``@config_class(PARAMS, checks=CHECKS, node=NODE_NAME)`` over ``class
+    LegTrackerConfig(Config)`` (whose body may add derived properties) makes the class a frozen dataclass with a
+    field per spec, in the specs' order; called with a name, ``config_class("Name", PARAMS, checks=...)`` returns
+    a new such class. Of ``checks`` the class keeps those over its own fields (see :class:`Check`). ``node``: the
+    node whose section of a params file :meth:`Config.from_file` reads.
+    """
+    if isinstance(specs, str):
+        name, specs = specs, args[0]
+        module = sys._getframe(1).f_globals.get("__name__", __name__)
+        return config_class(specs, checks=checks, node=node)(type(name, (Config,), {"__module__": module,
+                                                                                    "__qualname__": name}))
+    specs = tuple(specs)
+    names = {s.name for s in specs}
+    if len(names) != len(specs):
+        raise ValueError("config_class: duplicate parameter names in the specs")
+    clash = sorted(n for n in names if hasattr(Config, n))
+    if clash:
+        raise ValueError(f"config_class: parameter name(s) {clash} are names of Config's own attributes")
+
+    def make(cls: type) -> type:
+        if not issubclass(cls, Config):
+            raise TypeError(f"{cls.__name__} must derive from gaitstab_ros.params.Config")
+        annotations = {}
+        for s in specs:
+            annotations[s.name] = _py_type(s)
+            setattr(cls, s.name, _freeze(s.validate(s.default)))
+        cls.__annotations__ = {**annotations, **{k: v for k, v in cls.__dict__.get("__annotations__", {}).items()
+                                                 if k not in annotations}}
+        cls.SPECS = specs
+        cls.CHECKS = tuple(c for c in checks if set(c.names) <= names)
+        cls.NODE_NAME = node
+        return dataclasses.dataclass(frozen=True)(cls)
+
+    return make
+
+
+# -- the parameters a node is given on its command line, as rcl resolves them --------------------------------
+_ROS_FLAGS_WITH_VALUE = frozenset({"-r", "--remap", "-p", "--param", "--params-file", "-e", "--enclave",
+                                   "--log-level", "--log-config-file", "--log-file-name"})
+
+
+def ros_args_rules(argv: Sequence[str]) -> list[tuple[str, str]]:
+    """The parameter rules inside the ``--ros-args`` blocks of ``argv``, in order: ``("file", PATH)`` for
+    ``--params-file PATH`` and ``("param", RULE)`` for ``-p``/``--param RULE`` (rcl's syntax: a block runs from
+    ``--ros-args`` to ``--`` or the end; flags that take a value skip it)."""
+    rules, in_ros, i = [], False, 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg == "--ros-args":
+            in_ros = True
+        elif arg == "--" and in_ros:
+            in_ros = False
+        elif in_ros and arg in _ROS_FLAGS_WITH_VALUE and i + 1 < len(argv):
+            if arg == "--params-file":
+                rules.append(("file", argv[i + 1]))
+            elif arg in ("-p", "--param"):
+                rules.append(("param", argv[i + 1]))
+            i += 1
+        i += 1
+    return rules
+
+
+def parse_param_rule(rule: str) -> tuple[str, str, Any]:
+    """``[NODE:]NAME:=VALUE`` (a ``-p`` rule) as (node key, name, value): the key is ``/**`` without a node
+    name, as rcl files it; the value is read as YAML, as in a params file."""
+    left, sep, text = rule.partition(":=")
+    if not sep or not left:
+        raise ParameterError(f"parameter rule {rule!r} is not NAME:=VALUE")
+    node, _, name = left.rpartition(":")
+    try:
+        value = yaml.load(text, Loader=UniqueKeyLoader)  # noqa: S506 - a SafeLoader
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"parameter rule {rule!r}: invalid YAML value: {' '.join(str(exc).split())}") from None
+    return (node or "/**"), name, value
+
+
+def ros_args_parameters(argv: Sequence[str], node_name: str) -> dict[str, Any]:
+    """The parameter values the ``--ros-args`` of ``argv`` give node ``node_name`` (fully qualified, or a bare
+    name taken as ``/name``), resolved as rcl and rclpy resolve them (checked against them, Jazzy):
+
+    every params file section and every ``-p`` rule (``-p NAME:=V`` is filed under ``/**``, ``-p NODE:NAME:=V``
+    under ``NODE``) adds to one entry per node key, the keys in the order they first appear over all the
+    arguments and a later value for the same key and name replacing the earlier one; the entries whose key
+    matches the node (its name, ``/**``, ``*`` patterns) are then merged in that order, the later winning.
+    Params files must pass :func:`check_params_file` (a :class:`ParameterError` otherwise)."""
+    fqn = _fqn(node_name)
+    entries: dict[str, dict[str, Any]] = {}
+    for kind, arg in ros_args_rules(argv):
+        if kind == "file":
+            for section, params in check_params_file(arg):
+                entries.setdefault(section, {}).update(_flatten(params))
+        else:
+            key, name, value = parse_param_rule(arg)
+            entries.setdefault(key, {})[name] = value
+    out: dict[str, Any] = {}
+    for key, params in entries.items():
+        if params_section_matches(key, fqn):
+            out.update(params)
+    return out

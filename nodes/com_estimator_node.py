@@ -47,23 +47,23 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image
 
 from gaitstab_msgs.msg import BodyKeypoints, CenterOfMass, GaitState
-from gaitstab_nodes.convert import (TF_STATIC_QOS, center_of_mass_to_msg, new_session_id, depth_from_msg,
-                                    intrinsics_from_msg, keypoints_from_msg, stamp_ns, static_transforms_from_msg)
-from gaitstab_nodes.params import declare_parameters
+from gaitstab_nodes.convert import (center_of_mass_to_msg, new_session_id, stamp_ns,
+                                    static_transforms_from_msg)
+from gaitstab_nodes.params import declare_config
 from gaitstab_nodes.qos import STATE_QOS
 from gaitstab_nodes.runner import StartupError, run_node
-from gaitstab_ros.com.config import NODE_NAME, PARAMS, build_pipeline
+from gaitstab_nodes.tf_static import subscribe_tf_static
+from gaitstab_ros.com.config import NODE_NAME, PARAMS, ComEstimatorConfig, build_pipeline
 from gaitstab_ros.com.input_health import ComInputHealth
 from gaitstab_ros.com.transforms import CameraExtrinsics
 from gaitstab_ros.com.types import ComEstimate, ComStatus
-from gaitstab_ros.extrinsics import (COM_ESTIMATOR_PARAMS, WARN_ANGLE, WARN_DISTANCE, ExtrinsicsError,
-                                     TfStaticExtrinsics, camera_body_pose, camera_pose_difference, with_specs)
+from gaitstab_ros.extrinsics import (WARN_ANGLE, WARN_DISTANCE, TfStaticExtrinsics,
+                                     camera_body_pose, camera_pose_difference)
+from gaitstab_ros.messages.camera import CameraInput, feed
 from gaitstab_ros.params import ParameterError
 from gaitstab_ros.stamps import stamp_seconds
 
 _LOG_EVERY = 2000  # estimates between counter summaries in the log (50 s at 40 Hz)
-# the pipeline's parameters and the node's own (extrinsics_from_tf_static, camera_frame)
-SPECS = with_specs(PARAMS, COM_ESTIMATOR_PARAMS)
 _BY_NAME = {s.name: s for s in PARAMS}
 
 
@@ -71,8 +71,11 @@ class ComEstimatorNode(Node):
     def __init__(self):
         super().__init__(NODE_NAME)
         try:
-            self.values = declare_parameters(self, SPECS)
-            self.pipeline = build_pipeline(self.values)
+            # the pipeline's parameters and the node's own (extrinsics_from_tf_static, camera_frame), validated by
+            # their specs and the rules between them (ComEstimatorConfig's checks); all read-only
+            self.config = declare_config(self, ComEstimatorConfig)
+            self.values = self.config.as_dict()  # the same values by name (arrays as lists)
+            self.pipeline = build_pipeline(self.config)
         except ParameterError as exc:
             raise StartupError(str(exc)) from None
         self.frame_id = self.values["base_frame"]
@@ -105,17 +108,9 @@ class ComEstimatorNode(Node):
 
     # -- camera pose from /tf_static -------------------------------------------------------------------
     def _subscribe_tf_static(self) -> None:
-        try:
-            from tf2_msgs.msg import TFMessage
-        except ImportError as exc:
-            raise StartupError(f"extrinsics_from_tf_static needs the tf2_msgs messages ({exc}): run `make setup`, "
-                               "which builds them (msg_defs/tf2_msgs)") from None
-        try:
-            self.extrinsics = TfStaticExtrinsics(self.frame_id, self.values["camera_frame"])
-        except ExtrinsicsError as exc:
-            raise StartupError(f"extrinsics_from_tf_static needs base_frame and camera_frame: {exc}") from None
+        self.extrinsics = subscribe_tf_static(self, self.frame_id, self.values["camera_frame"],
+                                              "base_frame and camera_frame", self.on_tf_static)
         self.camera_source = "parameters (waiting for /tf_static)"
-        self.create_subscription(TFMessage, "/tf_static", self.on_tf_static, TF_STATIC_QOS)
 
     def on_tf_static(self, msg) -> None:
         log = self.get_logger()
@@ -168,27 +163,29 @@ class ComEstimatorNode(Node):
         self.get_logger().warning(f"{what} rejected: {type(exc).__name__}: {exc}", throttle_duration_sec=5.0)
 
     def on_camera_info(self, msg: CameraInfo) -> None:
-        try:
-            self.pipeline.set_camera_info(intrinsics_from_msg(msg))
-        except Exception as exc:  # noqa: BLE001 - never die on input data
-            self.pipeline.bad_input()
-            self._warn("camera_info", exc)
+        self._feed(CameraInput.CAMERA_INFO, msg)
 
     def on_depth(self, msg: Image) -> None:
         self._timed("depth images", msg)
-        try:
-            self.pipeline.add_depth(depth_from_msg(msg))
-        except Exception as exc:  # noqa: BLE001
-            self.pipeline.bad_input()
-            self._warn("depth image", exc)
+        self._feed(CameraInput.DEPTH, msg)
 
     def on_keypoints(self, msg: BodyKeypoints) -> None:
         self._timed("body_keypoints", msg)
+        self._feed(CameraInput.KEYPOINTS, msg)
+
+    _FED_WHAT = {CameraInput.CAMERA_INFO: "camera_info", CameraInput.DEPTH: "depth image",
+                 CameraInput.KEYPOINTS: "body_keypoints"}  # how the log names each input
+
+    def _feed(self, kind: CameraInput, msg) -> None:
+        """One camera message into the pipeline (:func:`gaitstab_ros.messages.camera.feed`, the offline tools'
+        path too); a malformed one (counted by the feed) or anything else that goes wrong is logged, throttled."""
         try:
-            self.pipeline.add_keypoints(keypoints_from_msg(msg))
-        except Exception as exc:  # noqa: BLE001
+            error = feed(self.pipeline, kind, msg).error
+        except Exception as exc:  # noqa: BLE001 - last resort: never die on input data (counted as bad input)
             self.pipeline.bad_input()
-            self._warn("body_keypoints", exc)
+            error = exc
+        if error is not None:
+            self._warn(self._FED_WHAT[kind], error)
 
     def on_gait_state(self, msg: GaitState) -> None:
         self._timed("gait_state", msg)

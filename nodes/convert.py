@@ -14,7 +14,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 
 from gaitstab_msgs.msg import GaitState, LegState
-from gaitstab_ros.legs.bagdata import scan_from_msg
+from gaitstab_ros.messages.laser import scan_from_msg
 from gaitstab_ros.legs.estimate import GaitEstimate, LegEstimate, TrackStatus
 from gaitstab_ros.stamps import stamp_seconds
 from gaitstab_ros.types import GaitPhase
@@ -97,11 +97,11 @@ def gait_estimate_from_msg(msg: Any) -> GaitEstimate:
 # CoM estimator and pose detector (issue 5):
 #   sensor_msgs/Image (16UC1/32FC1 depth, rgb8/bgr8 colour), sensor_msgs/CameraInfo, gaitstab_msgs/BodyKeypoints
 #   -> gaitstab_ros.com types;  keypoints -> BodyKeypoints;  ComEstimate -> gaitstab_msgs/CenterOfMass.
-# Input parsing (with its size/encoding checks, ValueError on bad data) is gaitstab_ros.com.msgfields, shared
+# Input parsing (with its size/encoding checks, ValueError on bad data) is gaitstab_ros.messages.camera, shared
 # with the offline evaluation so both decode identically; CoM core stamps are integer nanoseconds.
 # ==========================================================================================================
 from gaitstab_msgs.msg import BodyKeypoints, CenterOfMass, Keypoint  # noqa: E402
-from gaitstab_ros.com.msgfields import (  # noqa: E402,F401  (re-exported: the node's converters)
+from gaitstab_ros.messages.camera import (  # noqa: E402,F401  (re-exported: the node's converters)
     depth_from_msg, intrinsics_from_msg, keypoints_from_msg, rgb_from_msg, stamp_ns)
 from gaitstab_ros.com.types import ComEstimate  # noqa: E402
 
@@ -217,21 +217,4 @@ def markers_to_msg(v, stamp: Time, frame_id: str = "base_link", ns: str = "gaits
 # tf2_msgs/TFMessage (/tf_static)  ->  transforms for gaitstab_ros.extrinsics                (sensor extrinsics)
 # The nodes import tf2_msgs only when extrinsics_from_tf_static is set (msg_defs/tf2_msgs, docs/ros2.md).
 # ==========================================================================================================
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-
-# tf2_ros' StaticListenerQoS (transient local, reliable, keep last 100), which a TransformListener uses: a late
-# subscriber still gets every publisher's latched message. (Its place would be nodes/qos.py.)
-TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-def static_transforms_from_msg(msg: Any) -> list[tuple[str, str, tuple[float, float, float],
-                                                       tuple[float, float, float, float]]]:
-    """A TFMessage's transforms as ``(parent, child, (x, y, z), (qx, qy, qz, qw))``, unchecked (the core's
-    :func:`gaitstab_ros.extrinsics.check_transform` accepts or rejects each)."""
-    out = []
-    for t in msg.transforms:
-        tr, q = t.transform.translation, t.transform.rotation
-        out.append((str(t.header.frame_id), str(t.child_frame_id), (float(tr.x), float(tr.y), float(tr.z)),
-                    (float(q.x), float(q.y), float(q.z), float(q.w))))
-    return out
+from gaitstab_ros.messages.tf import static_transforms_from_msg  # noqa: E402,F401  (re-exported)

@@ -35,31 +35,29 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 
 from gaitstab_msgs.msg import GaitState
-from gaitstab_nodes.convert import (TF_STATIC_QOS, gait_state_to_msg, laser_scan_from_msg, new_session_id,
+from gaitstab_nodes.convert import (gait_state_to_msg, laser_scan_from_msg, new_session_id,
                                     static_transforms_from_msg)
-from gaitstab_nodes.params import declare_parameters
+from gaitstab_nodes.params import declare_config
 from gaitstab_nodes.qos import STATE_QOS
 from gaitstab_nodes.runner import StartupError, run_node
-from gaitstab_ros.extrinsics import (LEG_TRACKER_PARAMS, WARN_ANGLE, WARN_DISTANCE, ExtrinsicsError,
-                                     TfStaticExtrinsics, laser_pose_difference, planar_laser_pose, with_specs)
-from gaitstab_ros.legs.config import NODE_NAME, PARAMS, LegTrackerConfig
+from gaitstab_nodes.tf_static import subscribe_tf_static
+from gaitstab_ros.extrinsics import (WARN_ANGLE, WARN_DISTANCE, ExtrinsicsError, TfStaticExtrinsics,
+                                     laser_pose_difference, planar_laser_pose)
+from gaitstab_ros.legs.config import NODE_NAME, LegTrackerConfig
 from gaitstab_ros.legs.estimate import GaitEstimate
 from gaitstab_ros.legs.scan_health import ScanHealth, scan_problem
 from gaitstab_ros.legs.tracker import LegTracker
 from gaitstab_ros.params import ParameterError
 from gaitstab_ros.stamps import stamp_seconds
 
-# the tracker's parameters and the node's own (extrinsics_from_tf_static)
-SPECS = with_specs(PARAMS, LEG_TRACKER_PARAMS)
-_TRACKER_NAMES = {s.name for s in PARAMS}
-
 
 class LegTrackerNode(Node):
     def __init__(self):
         super().__init__(NODE_NAME)
         try:
-            values = declare_parameters(self, SPECS)
-            self.config = LegTrackerConfig.from_values({k: v for k, v in values.items() if k in _TRACKER_NAMES})
+            # the tracker's parameters and the node's own (extrinsics_from_tf_static), validated by their specs and
+            # the rules between them (LegTrackerConfig's checks); all read-only
+            self.config = declare_config(self, LegTrackerConfig)
         except ParameterError as exc:
             raise StartupError(str(exc)) from None
         self.params_laser_pose = (self.config.laser_x, self.config.laser_y, self.config.laser_yaw)
@@ -76,7 +74,7 @@ class LegTrackerNode(Node):
         self.extrinsics: TfStaticExtrinsics | None = None
         self.laser_source = "parameters"  # where the laser pose in use comes from (diagnostics)
         self._taken: str | None = None  # the chain of the /tf_static pose in use, if any
-        if values["extrinsics_from_tf_static"]:
+        if self.config.extrinsics_from_tf_static:
             self._subscribe_tf_static()
         self.get_logger().info(
             f"tracking legs: {self.config.particles_per_mode} particles per leg and phase, laser at "
@@ -89,17 +87,9 @@ class LegTrackerNode(Node):
 
     # -- laser pose from /tf_static --------------------------------------------------------------------
     def _subscribe_tf_static(self) -> None:
-        try:
-            from tf2_msgs.msg import TFMessage
-        except ImportError as exc:
-            raise StartupError(f"extrinsics_from_tf_static needs the tf2_msgs messages ({exc}): run `make setup`, "
-                               "which builds them (msg_defs/tf2_msgs)") from None
-        try:
-            self.extrinsics = TfStaticExtrinsics(self.config.frame_id, self.config.laser_frame)
-        except ExtrinsicsError as exc:
-            raise StartupError(f"extrinsics_from_tf_static needs frame_id and laser_frame: {exc}") from None
+        self.extrinsics = subscribe_tf_static(self, self.config.frame_id, self.config.laser_frame,
+                                              "frame_id and laser_frame", self.on_tf_static)
         self.laser_source = "parameters (waiting for /tf_static)"
-        self.create_subscription(TFMessage, "/tf_static", self.on_tf_static, TF_STATIC_QOS)
 
     def on_tf_static(self, msg) -> None:
         log = self.get_logger()

@@ -1,14 +1,34 @@
-"""Declare :class:`gaitstab_ros.params.ParamSpec` lists on an rclpy node, strictly.
+"""Declare :class:`gaitstab_ros.params.ParamSpec` lists and typed configs on an rclpy node, strictly.
 
 Each parameter gets its type, description and range in a ``ParameterDescriptor`` (visible to
 ``ros2 param describe``), its value is validated by the same code the offline tools use, and any
-parameter given to the node (params file, ``-p``) that no spec declares is an error.
+parameter given to the node (params file, ``-p``) that no spec declares is an error. :func:`declare_config`
+declares a typed config's specs (``gaitstab_ros.params.config_class``) and returns the config, validated by its
+specs and the rules between parameters (its checks), as the offline tools build it.
+
+Read-only unless the spec says otherwise: a parameter whose spec has ``read_only=False`` (the stability
+predictor's alarm threshold and hysteresis) may be set while the node runs (``ros2 param set``, the
+``SetParameters`` services). The new values are validated by their specs and by the config's checks over the
+whole new set (a set that breaks ``off_threshold <= on_threshold`` is refused with the reason), then the node's
+``on_change(old, new)`` gets the new config — all the parameters of one request together, never half of them —
+and the change is logged at INFO with old -> new values. Every other parameter is declared read-only (rclpy refuses
+to set it).
 
 Every parameter is declared with its spec's type, whatever the value: rclpy infers a type from a value and
 takes an empty list for a byte array (ros2/rclpy#912), and rcl's YAML parser turns ``[]`` in a params file
-(or ``-p name:=[]``) into an override of no type at all. Here such an override is an empty list, validated
+(or ``-p name:=[]``) into an override of no type at all. Here such a value is an empty list, validated
 by the spec like any other value (an empty ``double_array`` is fine, ``[]`` for a string is not), and an
 empty array is declared by type and then set, so ``ros2 param get`` shows an empty array of the spec's type.
+
+Where the given values come from, without rclpy's private state: they are read from the ROS arguments
+themselves with the project's params-file reader (:func:`gaitstab_ros.params.ros_args_parameters`: every
+``--params-file`` and ``-p`` of the process's ``--ros-args``, ``sys.argv``, which is what ``run_node`` passes to
+``rclpy.init``; then those of the node's own ``cli_args`` when a caller built it with some and passes them too),
+resolved as rcl and rclpy resolve them: sections for the node's fully qualified name, ``/**`` and ``*``
+patterns, ``-p [node:]name:=value`` rules, the later winning in rcl's order. The other public way,
+``Node(automatically_declare_parameters_from_overrides=True)`` and ``list_parameters``/``get_parameter``,
+cannot be used: rclpy (Jazzy) declares each override with the type of its value, and an override of ``[]`` has
+none, so ``Node()`` itself raises ``ValueError`` (config/leg_tracker_room.yaml sets ``ignore_circles: []``).
 
 Params files are checked before rclpy parses them: importing this module in a process started with
 ``--ros-args --params-file FILE`` (every node module imports it before ``rclpy.init``) checks each such
@@ -19,17 +39,20 @@ each file has a section for the node (rclpy would silently ignore it), with a di
 
 from __future__ import annotations
 
+import array
 import os
 import re
 import sys
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from gaitstab_ros.params import (BUILTIN_PARAMETERS, ParameterError, ParamSpec, check_params_file,
-                                 check_params_sections, validate_all)
+from gaitstab_ros.params import (BUILTIN_PARAMETERS, Config, ParameterError, ParamSpec, check_params_file,
+                                 check_params_sections, ros_args_parameters, ros_args_rules, validate_all)
+
+C = TypeVar("C", bound=Config)
 
 
 # ParamSpec.kind -> the rclpy type it is declared with
@@ -66,20 +89,24 @@ def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
     return d
 
 
-def given_parameter_names(node: Node) -> set[str]:
+def _argv(argv: Sequence[str] | None) -> Sequence[str]:
+    return sys.argv if argv is None else argv
+
+
+def given_parameter_values(node: Node, argv: Sequence[str] | None = None,
+                           cli_args: Sequence[str] = ()) -> dict[str, Any]:
+    """Values passed to this node from outside (params files, ``-p``), builtins and ``qos_overrides.*`` excluded:
+    those of the process's ROS arguments (``argv``, default ``sys.argv``), then those of the node's own
+    ``cli_args`` (which rclpy applies after the global ones). ``[]`` is an empty list."""
+    fqn = node.get_fully_qualified_name()
+    given = ros_args_parameters(_argv(argv), fqn)
+    given.update(ros_args_parameters(cli_args, fqn))
+    return {n: v for n, v in given.items() if n not in BUILTIN_PARAMETERS and not n.startswith("qos_overrides.")}
+
+
+def given_parameter_names(node: Node, argv: Sequence[str] | None = None, cli_args: Sequence[str] = ()) -> set[str]:
     """Names of parameters passed to this node from outside (params files, -p), builtins excluded."""
-    overrides = getattr(node, "_parameter_overrides", {})  # rclpy keeps them here (Jazzy)
-    return {n for n in overrides if n not in BUILTIN_PARAMETERS and not n.startswith("qos_overrides.")}
-
-
-def given_parameter_values(node: Node) -> dict[str, Any]:
-    """Values passed to this node from outside (params files, -p), builtins excluded.
-
-    An override without a type (rcl's YAML parser gives one for ``[]``, and only for that) is an empty list.
-    """
-    overrides = getattr(node, "_parameter_overrides", {})
-    return {n: ([] if overrides[n].type_ == Parameter.Type.NOT_SET else overrides[n].value)
-            for n in given_parameter_names(node)}
+    return set(given_parameter_values(node, argv, cli_args))
 
 
 def _declare(node: Node, spec: ParamSpec, value: Any) -> None:
@@ -105,18 +132,7 @@ def _declare(node: Node, spec: ParamSpec, value: Any) -> None:
 def ros_args_params_files(argv: Sequence[str]) -> list[str]:
     """The ``--params-file FILE`` arguments inside the ``--ros-args`` blocks of ``argv`` (rcl's syntax: a block
     runs from ``--ros-args`` to ``--`` or the end)."""
-    files, in_ros, i = [], False, 0
-    while i < len(argv):
-        arg = argv[i]
-        if arg == "--ros-args":
-            in_ros = True
-        elif arg == "--" and in_ros:
-            in_ros = False
-        elif in_ros and arg == "--params-file" and i + 1 < len(argv):
-            files.append(argv[i + 1])
-            i += 1
-        i += 1
-    return files
+    return [arg for kind, arg in ros_args_rules(argv) if kind == "file"]
 
 
 def _rcl_message(exc: Exception) -> str:
@@ -192,41 +208,125 @@ def exit_on_bad_params_args(argv: Sequence[str] | None = None) -> None:
         raise SystemExit(2)
 
 
-def check_params_files_apply(node: Node, argv: Sequence[str] | None = None) -> None:
-    """Every ``--params-file`` given to the process has a section for ``node`` (ParameterError otherwise)."""
+def check_params_files_apply(node: Node, argv: Sequence[str] | None = None, cli_args: Sequence[str] = ()) -> None:
+    """Every ``--params-file`` given to the process (and in the node's ``cli_args``) has a section for ``node``
+    (ParameterError otherwise)."""
     fqn = node.get_fully_qualified_name()
-    for path in ros_args_params_files(sys.argv if argv is None else argv):
+    for path in [*ros_args_params_files(_argv(argv)), *ros_args_params_files(cli_args)]:
         check_params_sections(path, fqn)
 
 
-def declare_parameters(node: Node, specs: Sequence[ParamSpec]) -> dict[str, Any]:
-    """Declare ``specs`` on ``node`` and return their validated values.
+def _plain(value: Any) -> Any:
+    """A parameter value from rclpy as the specs take it (rclpy gives numeric arrays as ``array.array``)."""
+    return list(value) if isinstance(value, (array.array, tuple)) else value
 
-    Raises ParameterError for an unknown, mistyped or out-of-range parameter, or for a params file given to
-    the process that has no section for this node; the node should let it end start-up with that message.
-    """
-    check_params_files_apply(node)
-    values = validate_all(specs, given_parameter_values(node),
-                          source=f"parameters of node '{node.get_fully_qualified_name()}'")
+
+def _declared_values(node: Node, specs: Sequence[ParamSpec], argv, cli_args) -> dict[str, Any]:
+    check_params_files_apply(node, argv, cli_args)
+    return validate_all(specs, given_parameter_values(node, argv, cli_args),
+                        source=f"parameters of node '{node.get_fully_qualified_name()}'")
+
+
+def _declare_all(node: Node, specs: Sequence[ParamSpec], values: dict[str, Any]) -> None:
     for spec in specs:
         # the validated value already holds the override, coerced (YAML int 1 for a double): rclpy's raw
         # override is not applied
         _declare(node, spec, values[spec.name])
-    by_name = {s.name: s for s in specs}
 
-    def on_set(params) -> SetParametersResult:
-        for p in params:
-            spec = by_name.get(p.name)
-            if spec is None:
-                continue
-            try:
-                spec.validate(p.value)
-            except ParameterError as exc:
-                return SetParametersResult(successful=False, reason=str(exc))
+
+def _format(value: Any) -> str:
+    return repr(list(value)) if isinstance(value, tuple) else repr(value)
+
+
+class _RunTime:
+    """The set-parameter callbacks of one node: validate a request (``on_set``: each value by its spec, then
+    ``make`` over the whole new set, which raises ParameterError for a broken rule), then, once rclpy has
+    stored it, take it (``after_set``: the new state, logged, handed to ``on_change``)."""
+
+    def __init__(self, node: Node, specs: Sequence[ParamSpec], state: Any, make: Callable[[Any, dict], Any],
+                 describe: Callable[[Any, Any], dict], on_change: Callable[[Any, Any], None] | None):
+        self.node, self.by_name, self.state = node, {s.name: s for s in specs}, state
+        self.make, self.describe, self.on_change = make, describe, on_change
+
+    def _changes(self, params) -> dict[str, Any]:
+        return {p.name: _plain(p.value) for p in params if p.name in self.by_name}
+
+    def on_set(self, params) -> SetParametersResult:
+        changes = self._changes(params)
+        try:
+            for name, value in changes.items():
+                changes[name] = self.by_name[name].validate(value)
+            if changes:
+                self.make(self.state, changes)  # the rules between parameters, over the whole new set
+        except ParameterError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
-    node.add_on_set_parameters_callback(on_set)
+    def after_set(self, params) -> None:
+        changes = self._changes(params)
+        if not changes:
+            return
+        old = self.state
+        self.state = self.make(old, changes)  # validated by on_set: cannot fail
+        diff = self.describe(old, self.state)
+        if diff:
+            self.node.get_logger().info("parameters set at run time: " + ", ".join(
+                f"{n} {_format(a)} -> {_format(b)}" for n, (a, b) in diff.items()))
+        if self.on_change is not None:
+            self.on_change(old, self.state)
+
+    def register(self) -> None:
+        self.node.add_on_set_parameters_callback(self.on_set)
+        self.node.add_post_set_parameters_callback(self.after_set)
+
+
+def declare_parameters(node: Node, specs: Sequence[ParamSpec], *, argv: Sequence[str] | None = None,
+                       cli_args: Sequence[str] = (),
+                       on_change: Callable[[dict[str, Any], dict[str, Any]], None] | None = None) -> dict[str, Any]:
+    """Declare ``specs`` on ``node`` and return their validated values by name.
+
+    Raises ParameterError for an unknown, mistyped or out-of-range parameter, or for a params file given to
+    the process that has no section for this node; the node should let it end start-up with that message.
+    ``argv``: the process's arguments (default ``sys.argv``); ``cli_args``: the node's own, if it was built with
+    some. Parameters whose spec is not read-only may be set later, each value validated by its spec;
+    ``on_change(old values, new values)`` follows each accepted set.
+    """
+    values = _declared_values(node, specs, argv, cli_args)
+    _declare_all(node, specs, values)
+
+    def make(old: dict, changes: dict) -> dict:
+        return {**old, **changes}
+
+    def describe(old: dict, new: dict) -> dict:
+        return {n: (old[n], new[n]) for n in new if old[n] != new[n]}
+
+    _RunTime(node, specs, dict(values), make, describe, on_change).register()
     return values
+
+
+def declare_config(node: Node, config: type[C], *, argv: Sequence[str] | None = None, cli_args: Sequence[str] = (),
+                   on_change: Callable[[C, C], None] | None = None) -> C:
+    """Declare the specs of a typed config (``config.SPECS``) on ``node`` and return the config, validated by the
+    specs and the config's checks (as :meth:`~gaitstab_ros.params.Config.from_values` does offline).
+
+    Raises ParameterError as :func:`declare_parameters` does, and for values that break a rule between
+    parameters (before anything is declared). Parameters whose spec is not read-only may be set while the node
+    runs: a request is refused (with the reason) unless the config with all of its new values passes the specs
+    and the checks; an accepted one is logged at INFO (old -> new) and ``on_change(old config, new config)`` is
+    called with all of it at once.
+    """
+    values = _declared_values(node, config.SPECS, argv, cli_args)
+    cfg = config.from_values(values)  # the rules between parameters, before anything is declared
+    _declare_all(node, config.SPECS, cfg.as_dict())
+
+    def make(old: C, changes: dict) -> C:
+        return old.replace(**changes)
+
+    def describe(old: C, new: C) -> dict:
+        return old.changes(new)
+
+    _RunTime(node, config.SPECS, cfg, make, describe, on_change).register()
+    return cfg
 
 
 # Node modules import this module before rclpy.init parses their arguments: check the params files first.

@@ -3,6 +3,12 @@
 Thin: parameters, message conversion, timing; the decisions are ``gaitstab_ros.stability.alarm``. The
 model bundle is loaded and verified at start; a missing or corrupt model ends the node with a clear
 message and a non-zero exit, so the launcher reports it (a required node).
+
+Parameters: ``gaitstab_ros.stability.config`` (``StabilityConfig``, ``config/stability_predictor.yaml``), all
+read-only but the alarm's threshold and hysteresis (on_threshold, off_threshold, min_off_frames, min_on_frames):
+``ros2 param set /stability_predictor on_threshold 0.45`` is validated by the same specs and checks as at start
+(a value that breaks off_threshold <= on_threshold is refused with the reason), logged at INFO (old -> new) and
+applied to the running monitor at once, from the next frame on.
 """
 
 from __future__ import annotations
@@ -21,14 +27,14 @@ from visualization_msgs.msg import MarkerArray
 
 from gaitstab_msgs.msg import CenterOfMass, FallRisk, GaitState
 from gaitstab_nodes.convert import com_sample_from_msg, fall_risk_to_msg, gait_sample_from_msg, markers_to_msg
-from gaitstab_nodes.params import declare_parameters
+from gaitstab_nodes.params import declare_config
 from gaitstab_nodes.qos import STATE_QOS
 from gaitstab_nodes.runner import StartupError, run_node
 from gaitstab_ros.params import ParameterError
 from gaitstab_ros.paths import models_dir
 from gaitstab_ros.stability.alarm import FallRiskMonitor
 from gaitstab_ros.stability.artifact import ModelFileError, load_bundle
-from gaitstab_ros.stability.config import HEARTBEAT_CHECKS_PER_PERIOD, NODE_NAME, PARAMS, monitor_config
+from gaitstab_ros.stability.config import HEARTBEAT_CHECKS_PER_PERIOD, NODE_NAME, StabilityConfig
 from gaitstab_ros.stability.inference import make_predictor
 from gaitstab_ros.stability.visual import frame_visual
 
@@ -38,38 +44,45 @@ class StabilityNode(Node):
     def __init__(self):
         super().__init__(NODE_NAME)
         try:
-            p = declare_parameters(self, PARAMS)
-            cfg = monitor_config(p)
+            # every parameter validated by its spec and the rules between them (StabilityConfig's checks); the
+            # alarm's threshold and hysteresis may be set at run time (on_params_set), the rest are read-only
+            p = self.config = declare_config(self, StabilityConfig, on_change=self.on_params_set)
         except ParameterError as exc:
             raise StartupError(str(exc)) from None
-        model_path = Path(p["model_file"])
+        model_path = Path(p.model_file)
         if not model_path.is_absolute():
             model_path = models_dir() / model_path
         try:
             self.bundle = load_bundle(model_path)
         except ModelFileError as exc:
             raise StartupError(str(exc)) from None
-        self.monitor = FallRiskMonitor(make_predictor(self.bundle, p["inference"], p["threads"]), cfg)
-        self.frame_id = p["frame_id"]
+        self.monitor = FallRiskMonitor(make_predictor(self.bundle, p.inference, p.threads), p.monitor)
+        self.frame_id = p.frame_id
         qos_out = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20, reliability=ReliabilityPolicy.RELIABLE,
-                             deadline=Duration(seconds=p["deadline"]))
+                             deadline=Duration(seconds=p.deadline))
         self.pub = self.create_publisher(FallRisk, "fall_risk", qos_out)
         self.diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
-        self.marker_pub = self.create_publisher(MarkerArray, "markers", 5) if p["publish_markers"] else None
+        self.marker_pub = self.create_publisher(MarkerArray, "markers", 5) if p.publish_markers else None
         self._last_gait = {}  # stamp -> GaitSample, for the markers of the frame just decided
         self._last_com = None
         self.create_subscription(GaitState, "gait_state", self.on_gait, STATE_QOS)
         self.create_subscription(CenterOfMass, "com_state", self.on_com, STATE_QOS)
         # checked several times per period: the longest silence is heartbeat_period (1 + 1/checks), inside
-        # the deadline (monitor_config checks it)
-        self.create_timer(p["heartbeat_period"] / HEARTBEAT_CHECKS_PER_PERIOD, self.on_heartbeat)
-        self.create_timer(p["diagnostics_period"], self.on_diagnostics)
+        # the deadline (StabilityConfig checks it)
+        self.create_timer(p.heartbeat_period / HEARTBEAT_CHECKS_PER_PERIOD, self.on_heartbeat)
+        self.create_timer(p.diagnostics_period, self.on_diagnostics)
         self.latency = deque(maxlen=2000)  # [s] wall time of one decision's callback (inference included)
         self.decision_age = deque(maxlen=2000)  # [s] node clock at publishing minus the frame's (scan's) stamp
         self.arrivals = {"gait_state": deque(maxlen=200), "com_state": deque(maxlen=200)}
         self.published = 0
         self.get_logger().info(
-            f"model {model_path.name} (window {self.bundle.window}, {p['inference']} inference) loaded")
+            f"model {model_path.name} (window {self.bundle.window}, {p.inference} inference) loaded")
+
+    def on_params_set(self, old: StabilityConfig, new: StabilityConfig) -> None:
+        """A run-time set of the alarm's parameters, validated (specs, off_threshold <= on_threshold) and logged by
+        declare_config: the monitor takes the new threshold and hysteresis, all at once, from the next frame on."""
+        self.config = new
+        self.monitor.reconfigure(new.monitor)
 
     def _now(self) -> int:
         """The node clock [ns] (simulated time under replay)."""

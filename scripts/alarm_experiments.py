@@ -31,8 +31,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from gaitstab_ros.stability.dataset import load_dataset  # noqa: E402
-from gaitstab_ros.stability.experiments import (ARCHITECTURES, CHOSEN, PLAIN_LSTM, ExperimentConfig, Fold,  # noqa: E402
+from gaitstab_ros.lab.stability.dataset import load_dataset  # noqa: E402
+from gaitstab_ros.lab.stability.experiments import (ARCHITECTURES, CHOSEN, PLAIN_LSTM, ExperimentConfig, Fold,  # noqa: E402
                                                _summarise, make_folds, run_nn_fold, run_rule_fold, run_svm_fold,
                                                split_for_training, variant)
 
@@ -67,7 +67,7 @@ def _print_rows(rows: dict) -> None:
 
 
 def ablation(args) -> dict:
-    from gaitstab_ros.stability.experiments import _predict_sessions, _score, tune_alarm
+    from gaitstab_ros.lab.stability.experiments import _predict_sessions, _score, tune_alarm
 
     sessions = load_dataset(args.data)
     rows, full = {}, {}

@@ -32,8 +32,8 @@ def node_frame(depth_size: tuple[int, int], n: int, warmup: int = 30) -> dict:
     from sensor_msgs.msg import Image
 
     from gaitstab_nodes import convert
-    from gaitstab_ros.com import bench
-    from gaitstab_ros.com import synthetic as S
+    from gaitstab_ros.lab.com import bench
+    from gaitstab_ros.lab.com import synthetic as S
     from gaitstab_ros.com.config import build_pipeline
     from gaitstab_ros.com.measurement import ComMeasurer, MeasurementConfig
 
@@ -84,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--detector-frames", type=int, default=60)
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
-    from gaitstab_ros.com.cli_bench import collect, row
+    from gaitstab_ros.cli.com_bench import collect, row
 
     out = collect(args)
     out["node"] = {}

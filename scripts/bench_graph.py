@@ -49,7 +49,7 @@ def _proc_rss_mib(pid: int) -> float:
 def _retimed_bag(src: Path, dst: Path, rate_hz: float | None, repeat: int = 1) -> Path:
     """Copy of ``src`` with scan stamps re-timed to ``rate_hz`` (others scaled alike), optionally repeated."""
     from gaitstab_ros.bag import BagReader, BagWriter
-    from gaitstab_nodes.cdr import from_cdr, to_cdr
+    from gaitstab_ros.rostools.cdr import from_cdr, to_cdr
 
     with BagReader(src) as b:
         msgs = list(b.messages())
@@ -83,7 +83,7 @@ def _contract(timeout: float = 3.0):
 
 def run_replay(bag: Path, mode: str, rate: float = 1.0, sample_every: float = 0.0):
     """Start the graph, replay, return (stats, per-node cpu seconds, wall, rss samples)."""
-    from gaitstab_nodes.replay import Replayer
+    from gaitstab_ros.rostools.replay import Replayer
     from gaitstab_ros.launch import Supervisor
 
     logs = []

@@ -8,7 +8,7 @@ import argparse
 import sys
 
 from gaitstab_ros.cli import CliError
-from gaitstab_ros.legs import cli_bench
+from gaitstab_ros.cli import legs_bench as cli_bench
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -58,7 +58,7 @@ def _schedule(bag: Path, factor: float, seconds: float):
 
     from gaitstab_ros.bag import BagReader
     from gaitstab_ros.stamps import stamp_ns
-    from gaitstab_nodes.cdr import from_cdr
+    from gaitstab_ros.rostools.cdr import from_cdr
 
     rows = []
     with BagReader(bag) as b:

@@ -34,9 +34,9 @@ def main() -> int:
     from gaitstab_ros.legs.config import LegTrackerConfig
     from gaitstab_ros.paths import config_dir, models_dir
     from gaitstab_ros.stability.artifact import load_bundle
-    from gaitstab_ros.stability.dataset import build_session
+    from gaitstab_ros.lab.stability.dataset import build_session
     from gaitstab_ros.stability.inference import StreamingPredictor, TorchWindowedPredictor, WindowedPredictor
-    from gaitstab_ros.stability.session_data import valid_runs
+    from gaitstab_ros.lab.stability.session_data import valid_runs
 
     bundle = load_bundle(args.model or models_dir() / "stability_fc_lstm.json")
     bag = sample_bag(Path("out"))

@@ -24,8 +24,8 @@ sys.path.insert(0, str(ROOT))
 
 from gaitstab_ros.bag import BagReader  # noqa: E402
 from gaitstab_ros.com import config as com_config  # noqa: E402
-from gaitstab_ros.com.evaluate import find_bags, run_session  # noqa: E402
-from gaitstab_ros.com.msgfields import stamp_ns  # noqa: E402
+from gaitstab_ros.lab.com.evaluate import find_bags, run_session  # noqa: E402
+from gaitstab_ros.messages.camera import stamp_ns  # noqa: E402
 from gaitstab_ros.paths import config_dir  # noqa: E402
 
 EDGES = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.75, 1.0, 2.0, np.inf)  # [s]

@@ -25,7 +25,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from gaitstab_ros.com import config as com_config  # noqa: E402
-from gaitstab_ros.com.evaluate import find_bags, run_session  # noqa: E402
+from gaitstab_ros.com.measurement import ComMeasurer  # noqa: E402
+from gaitstab_ros.lab.com.evaluate import find_bags, run_session  # noqa: E402
 from gaitstab_ros.paths import config_dir  # noqa: E402
 
 
@@ -33,29 +34,22 @@ def frames(bag: Path, values: dict) -> tuple[list, np.ndarray]:
     """[(names, points (M, 3))] of every measured frame and the true CoM (F, 2) at its stamp."""
     seen: list = []
     stamps: list = []
-    orig = com_config.measurer
+    measure = ComMeasurer.measure  # the pipeline's measurer is built by com_config.build_pipeline: spy on its class
 
-    def spying(v):
-        m = orig(v)
-        measure = m.measure
+    def measure_and_keep(m, frame, depth_m, K):
+        try:
+            pts, names = m.torso_points(frame, depth_m, K)
+        except ValueError:
+            pts, names = np.zeros((0, 3)), ()
+        seen.append((names, pts))
+        stamps.append(frame.stamp_ns)
+        return measure(m, frame, depth_m, K)
 
-        def measure_and_keep(frame, depth_m, K):
-            try:
-                pts, names = m.torso_points(frame, depth_m, K)
-            except ValueError:
-                pts, names = np.zeros((0, 3)), ()
-            seen.append((names, pts))
-            stamps.append(frame.stamp_ns)
-            return measure(frame, depth_m, K)
-
-        m.measure = measure_and_keep
-        return m
-
-    com_config.measurer = spying
+    ComMeasurer.measure = measure_and_keep
     try:
         trace = run_session(bag, values)
     finally:
-        com_config.measurer = orig
+        ComMeasurer.measure = measure
     return seen, trace.truth_at(np.asarray(stamps))
 
 

@@ -26,7 +26,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from gaitstab_ros.legs.realscans import identity_run, plot_identity  # noqa: E402
+from gaitstab_ros.lab.legs.realscans import identity_run, plot_identity  # noqa: E402
 
 BAG = ROOT.parent / "shared" / "data" / "real" / "leg_tracker_demo_stationary.bag"
 
@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.bag.exists():
         print(f"no bag at {args.bag}", file=sys.stderr)
         return 2
-    from gaitstab_ros.legs.cli_evaluate import load_config
+    from gaitstab_ros.cli.legs_evaluate import load_config
 
     config = load_config(args.params, args.set)
     r = identity_run(args.bag, config, args.furniture_after, args.jump)

@@ -26,7 +26,7 @@ def main() -> int:
     sys.path.insert(0, str(ROOT))
     from gaitstab_ros.cli.demo_cmd import sample_bag
     from gaitstab_ros.replay import regression
-    from gaitstab_ros.stability import replay_report as rr
+    from gaitstab_ros.lab.stability import replay_report as rr
 
     bag = sample_bag(ROOT / "out")
     with tempfile.TemporaryDirectory() as tmp:

@@ -11,8 +11,8 @@ from gaitstab_ros.cli.targets import add_target_arguments, run_target
 
 # target -> (module, help)
 TARGETS: dict[str, tuple[str, str]] = {
-    "legs": ("gaitstab_ros.legs.cli_bench", "leg tracker: per-scan latency by beam count, accuracy against particle count"),
-    "com": ("gaitstab_ros.com.cli_bench", "CoM estimator: UKF step, per-frame work without the detector, detector per frame"),
+    "legs": ("gaitstab_ros.cli.legs_bench", "leg tracker: per-scan latency by beam count, accuracy against particle count"),
+    "com": ("gaitstab_ros.cli.com_bench", "CoM estimator: UKF step, per-frame work without the detector, detector per frame"),
 }
 
 

@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     from gaitstab_ros.cli.replay_cmd import check_outputs, checked_bag, graph_options
     from gaitstab_ros.launch import GraphError, Supervisor, load_graph
     from gaitstab_ros.replay.contract import ContractError, load_contract
-    from gaitstab_ros.stability import replay_report as rr
+    from gaitstab_ros.lab.stability import replay_report as rr
 
     out = args.out
     try:
@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
 
     domain, chosen = claim_domain()  # before rclpy starts: the graph and the replayer share it
     print(domain_line(domain, chosen), flush=True)
-    from gaitstab_nodes.replay import Replayer, ReplayError
+    from gaitstab_ros.rostools.replay import Replayer, ReplayError
 
     out_bag = out / OUTPUT_BAG
     logs = out / GRAPH_LOG

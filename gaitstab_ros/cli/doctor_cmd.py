@@ -21,13 +21,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _cross_checks() -> dict[str, Callable[[dict[str, Any]], Any]]:
-    """Node name -> its cross-parameter check (raises ParameterError), as the node runs it at start-up."""
-    from gaitstab_ros.com import config as com_config
-    from gaitstab_ros.legs.config import LegTrackerConfig
-    from gaitstab_ros.stability import config as stability_config
+    """Node name -> the validation of its parameter values (raises ParameterError): its typed config's
+    ``from_values`` (specs, then the rules between parameters), as the node runs it at start-up."""
+    from gaitstab_ros import checks
 
-    return {"leg_tracker": LegTrackerConfig.from_values, "com_estimator": com_config.check,
-            "stability_predictor": stability_config.monitor_config}
+    return {node: checks.config_class_of(node).from_values for node in checks.NODE_CONFIGS}
 
 
 def _graph_node_names(files: list[Path]) -> set[str]:
@@ -78,7 +76,7 @@ def check_config_file(path: Path, known: set[str]):
     for node, check in cross.items():
         if any(params_section_matches(section, f"/{node}") for section in sections):
             try:
-                check(load_params_file(path, node, checks._specs(checks.NODE_PARAM_SPECS[node])))
+                check(load_params_file(path, node, checks.config_class_of(node).SPECS))
             except ParameterError as exc:
                 return checks.CheckResult(name, False, f"{path}: {exc}")
     return result
@@ -125,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
             results.append(r)
 
     try:
-        from gaitstab_nodes import doctor
+        from gaitstab_ros.rostools import doctor
     except Exception as exc:  # rclpy itself missing
         emit([checks.CheckResult("rclpy and RMW load", False, f"{type(exc).__name__}: {exc}")])
         doctor = None

@@ -11,9 +11,9 @@ from gaitstab_ros.cli.targets import add_target_arguments, run_target
 
 # target -> (module, help)
 TARGETS: dict[str, tuple[str, str]] = {
-    "legs": ("gaitstab_ros.legs.cli_evaluate", "leg tracker (IMM-PF + JPDA) vs the NN-KF baseline on simulated bags"),
-    "legs-real": ("gaitstab_ros.legs.cli_real", "leg detector and tracker on the shared real laser recordings"),
-    "com": ("gaitstab_ros.com.cli_evaluate", "CoM estimator (UKF) vs the raw pose detections on simulated bags (Table II)"),
+    "legs": ("gaitstab_ros.cli.legs_evaluate", "leg tracker (IMM-PF + JPDA) vs the NN-KF baseline on simulated bags"),
+    "legs-real": ("gaitstab_ros.cli.legs_real", "leg detector and tracker on the shared real laser recordings"),
+    "com": ("gaitstab_ros.cli.com_evaluate", "CoM estimator (UKF) vs the raw pose detections on simulated bags (Table II)"),
 }
 
 

@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     from gaitstab_ros.bag import BagError, BagReader
     from gaitstab_ros.cli import CliError
     from gaitstab_ros.sim.session import GT_COM, GT_FEET, GT_GAIT, GT_MARGIN
-    from gaitstab_ros.stability.margins import LabelThresholds, base_of_support
+    from gaitstab_ros.gait.margins import LabelThresholds, base_of_support
 
     try:
         with BagReader(args.bag) as bag:

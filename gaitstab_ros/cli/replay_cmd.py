@@ -172,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
     check_outputs([("--out", args.out, "bag"), ("--summary-json", args.summary_json, "file")], [args.bag])
     checked = checked_bag(args.bag, contract)
     print(checked.line(), flush=True)
-    from gaitstab_nodes.replay import Replayer, ReplayError  # rclpy only past this point
+    from gaitstab_ros.rostools.replay import Replayer, ReplayError  # rclpy only past this point
 
     supervisor = None
     try:

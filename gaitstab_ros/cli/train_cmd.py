@@ -48,7 +48,7 @@ def _print_alarm(a: dict) -> None:
 
 def _export_arrays(out: Path) -> int:
     from gaitstab_ros.stability.artifact import ModelFileError
-    from gaitstab_ros.stability.shipping import MODEL_NAME, export_arrays
+    from gaitstab_ros.lab.stability.shipping import MODEL_NAME, export_arrays
 
     try:
         path = export_arrays(out, MODEL_NAME)
@@ -64,10 +64,10 @@ def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from gaitstab_ros.cli.experiments_cmd import ensure_dataset
-    from gaitstab_ros.stability.dataset import load_dataset
-    from gaitstab_ros.stability.experiments import ExperimentConfig
-    from gaitstab_ros.stability.shipping import train_shipped
-    from gaitstab_ros.stability.train import TrainConfig
+    from gaitstab_ros.lab.stability.dataset import load_dataset
+    from gaitstab_ros.lab.stability.experiments import ExperimentConfig
+    from gaitstab_ros.lab.stability.shipping import train_shipped
+    from gaitstab_ros.lab.stability.train import TrainConfig
 
     folders = args.data
     if folders is None:
@@ -97,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
                   seed=args.seed)
     out = args.out or models_dir()
     if args.alarm_only:
-        from gaitstab_ros.stability.shipping import retune_alarm
+        from gaitstab_ros.lab.stability.shipping import retune_alarm
 
         try:
             a = retune_alarm(sessions, out, cfg)

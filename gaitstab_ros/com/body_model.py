@@ -41,20 +41,21 @@ import numpy as np
 
 @dataclass(frozen=True)
 class EllipsoidBodyModel:
-    """Keypoint-to-CoM offsets; see the module docstring. Lengths in metres."""
+    """Keypoint-to-CoM offsets; see the module docstring (the fields are named as the parameters that set
+    them). Lengths in metres."""
 
-    depth_offset_upper: float = 0.071
-    depth_offset_hips: float = 0.04
+    com_depth_offset_upper: float = 0.071
+    com_depth_offset_hips: float = 0.04
     shoulder_half_width: float = 0.155
     hip_half_width: float = 0.095
-    lateral_offset: float = 0.0
-    trunk_fraction: float = 0.391
+    com_lateral_offset: float = 0.0
+    com_trunk_fraction: float = 0.391
 
     def offset(self, name: str) -> np.ndarray | None:
         """The planar vector (2,) [m] from keypoint ``name`` to the CoM in base_link, or None for a keypoint
         that is not a torso keypoint."""
-        up, hip, ws, wh, lat = (self.depth_offset_upper, self.depth_offset_hips, self.shoulder_half_width,
-                                self.hip_half_width, self.lateral_offset)
+        up, hip, ws, wh, lat = (self.com_depth_offset_upper, self.com_depth_offset_hips, self.shoulder_half_width,
+                                self.hip_half_width, self.com_lateral_offset)
         table = {
             "neck": (-up, lat),
             "left_shoulder": (-up, lat - ws),
@@ -74,12 +75,13 @@ class EllipsoidBodyModel:
         return np.asarray(points, dtype=float)[:, :2] + self.offsets(names)
 
     def combine(self, votes: np.ndarray, names: tuple[str, ...]) -> np.ndarray:
-        """The CoM (2,) [m] from consistent votes (N, 2) of keypoints ``names``: hips + ``trunk_fraction`` x
-        (upper trunk - hips) of the two groups' medians where both groups voted, else the votes' median."""
+        """The CoM (2,) [m] from consistent votes (N, 2) of keypoints ``names``: hips +
+        ``com_trunk_fraction`` x (upper trunk - hips) of the two groups' medians where both groups voted, else
+        the votes' median."""
         hips = np.array([n.endswith("_hip") for n in names])
         if hips.any() and not hips.all():
             h, u = _median(votes[hips]), _median(votes[~hips])
-            return h + self.trunk_fraction * (u - h)
+            return h + self.com_trunk_fraction * (u - h)
         return _median(votes)
 
 

@@ -1,12 +1,18 @@
-"""Parameters of the CoM estimator and pose detector nodes (one list each) and the builder that turns
-validated values into a :class:`~gaitstab_ros.com.pipeline.ComPipeline`.
+"""Parameters of the CoM estimator and pose detector nodes (one list each), the rules between them, the typed
+configs generated from them and the one factory that turns a config into a
+:class:`~gaitstab_ros.com.pipeline.ComPipeline`.
 
-The node declares ``PARAMS`` with rclpy; ``gaitstab evaluate com`` loads ``config/com_estimator.yaml``
-against the same list, so the node and the offline evaluation run the same configuration.
+The node declares ``PARAMS`` with rclpy (:class:`ComEstimatorConfig`); ``gaitstab evaluate com`` loads
+``config/com_estimator.yaml`` against the same list (:func:`load`: the config's values by name), so the node and the
+offline evaluation run the same configuration. :func:`build_pipeline` is the only place that maps the
+parameters to the core's objects: every core field is named as the parameter that sets it (``UkfConfig.sigma_v``,
+``TrackerConfig.gate_chi2``, ``DepthLookup.depth_min``, ``EllipsoidBodyModel.com_trunk_fraction``) and takes
+its value by that name; a field without a parameter keeps the core's default.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 from typing import Any
@@ -20,7 +26,7 @@ from gaitstab_ros.com.sync import StampMatcher
 from gaitstab_ros.com.transforms import CameraExtrinsics
 from gaitstab_ros.com.types import NS_PER_S
 from gaitstab_ros.com.ukf import GATE_CHI2_2DOF_999, MODELS, UkfConfig
-from gaitstab_ros.params import ParameterError, ParamSpec, load_params_file, validate_all
+from gaitstab_ros.params import Check, Config, ParamSpec, config_class, cross_check
 
 NODE_NAME = "com_estimator"
 DETECTOR_NODE_NAME = "pose_detector"
@@ -130,79 +136,109 @@ DETECTOR_PARAMS: list[ParamSpec] = [
 ]
 
 
+# -- rules between parameters (each range alone is its spec's) ------------------------------------------------
+@cross_check("depth_min", "depth_max")
+def _depth_range(v) -> str | None:
+    if not v.depth_min < v.depth_max:
+        return (f"parameter 'depth_min' = {v.depth_min} must be below 'depth_max' = {v.depth_max} (every depth "
+                "reading would be a hole)")
+    return None
+
+
+@cross_check("depth_min_valid", "depth_half_window")
+def _depth_window(v) -> str | None:
+    window = (2 * v.depth_half_window + 1) ** 2
+    if not v.depth_min_valid <= window:
+        return (f"parameter 'depth_min_valid' = {v.depth_min_valid} exceeds the {window} readings of the depth window "
+                f"(depth_half_window = {v.depth_half_window}): no keypoint would ever have a depth")
+    return None
+
+
+@cross_check("torso_min_height", "torso_max_height")
+def _torso_band(v) -> str | None:
+    if not v.torso_min_height < v.torso_max_height:
+        return (f"parameter 'torso_min_height' = {v.torso_min_height} must be below 'torso_max_height' = "
+                f"{v.torso_max_height} (every torso point would be dropped)")
+    return None
+
+
+def _interval(name: str):
+    @cross_check(name)
+    def ordered(v) -> str | None:
+        lo, hi = getattr(v, name)
+        return None if lo < hi else f"parameter '{name}' = {list(getattr(v, name))} must be [min, max] with min < max"
+    return ordered
+
+
+@cross_check("sync_tolerance", "sync_max_age")
+def _sync(v) -> str | None:
+    if not v.sync_tolerance < v.sync_max_age:
+        return (f"parameter 'sync_tolerance' = {v.sync_tolerance} must be below 'sync_max_age' = {v.sync_max_age} "
+                "(frames would be dropped before they could pair)")
+    return None
+
+
+@cross_check("time_jump_tolerance", "max_measurement_delay")
+def _time_jump(v) -> str | None:
+    if not v.time_jump_tolerance > v.max_measurement_delay:
+        return (f"parameter 'time_jump_tolerance' = {v.time_jump_tolerance} must exceed 'max_measurement_delay' = "
+                f"{v.max_measurement_delay}")
+    return None
+
+
+CHECKS: list[Check] = [_depth_range, _depth_window, _torso_band, _interval("com_roi_x"), _interval("com_roi_y"),
+                       _sync, _time_jump]
+
+
+@config_class(PARAMS, checks=CHECKS, node=NODE_NAME)
+class ComEstimatorConfig(Config):
+    """Every ``com_estimator`` parameter (one field per spec of ``PARAMS``; arrays are tuples), validated by its
+    spec and by ``CHECKS`` whenever one is made; :func:`build_pipeline` turns it into the pipeline."""
+
+
+@config_class(DETECTOR_PARAMS, node=DETECTOR_NODE_NAME)
+class PoseDetectorConfig(Config):
+    """Every ``pose_detector`` parameter."""
+
+
+# -- the values API of the offline tools (dicts by parameter name, validated by the config) ---------------------
 def defaults() -> dict[str, Any]:
-    return validate_all(PARAMS, {})
+    """Every com_estimator parameter at its default, by name."""
+    return ComEstimatorConfig.defaults().as_dict()
 
 
 def load(path: Path | str | None = None, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Validated com_estimator parameters from a params file (defaults if None), then ``overrides``."""
-    values = defaults() if path is None else load_params_file(path, NODE_NAME, PARAMS)
-    if overrides:
-        values = validate_all(PARAMS, {**values, **overrides})
-    check(values)
-    return values
+    """Validated com_estimator parameters from a params file (defaults if None), then ``overrides``: the values of
+    :meth:`ComEstimatorConfig.from_file` by name (specs and cross-checks passed)."""
+    cfg = ComEstimatorConfig.from_values(overrides or {}) if path is None else ComEstimatorConfig.from_file(path, overrides)
+    return cfg.as_dict()
 
 
-def _need(ok: bool, message: str) -> None:
-    if not ok:
-        raise ParameterError(message)
+def check(v: dict[str, Any] | ComEstimatorConfig) -> ComEstimatorConfig:
+    """Validated com_estimator values (a mapping: defaults for missing ones) as a config; ParameterError naming
+    the parameters for a value out of its range or a broken rule of ``CHECKS``. Run by :func:`build_pipeline` (so
+    by the node at start-up), :func:`load` and ``gaitstab doctor``."""
+    return v if isinstance(v, ComEstimatorConfig) else ComEstimatorConfig.from_values(v)
 
 
-def check(v: dict[str, Any]) -> None:
-    """Cross-parameter checks of validated com_estimator values (each range alone is checked by its spec);
-    raises ParameterError naming the parameters. Run by :func:`build_pipeline` (so by the node at start-up),
-    :func:`load` and ``gaitstab doctor``."""
-    _need(v["depth_min"] < v["depth_max"], f"parameter 'depth_min' = {v['depth_min']} must be below 'depth_max' = "
-          f"{v['depth_max']} (every depth reading would be a hole)")
-    window = (2 * v["depth_half_window"] + 1) ** 2
-    _need(v["depth_min_valid"] <= window, f"parameter 'depth_min_valid' = {v['depth_min_valid']} exceeds the "
-          f"{window} readings of the depth window (depth_half_window = {v['depth_half_window']}): no keypoint "
-          "would ever have a depth")
-    _need(v["torso_min_height"] < v["torso_max_height"], f"parameter 'torso_min_height' = {v['torso_min_height']} "
-          f"must be below 'torso_max_height' = {v['torso_max_height']} (every torso point would be dropped)")
-    for name in ("com_roi_x", "com_roi_y"):
-        lo, hi = v[name]
-        _need(lo < hi, f"parameter '{name}' = {list(v[name])} must be [min, max] with min < max")
-    _need(v["sync_tolerance"] < v["sync_max_age"], f"parameter 'sync_tolerance' = {v['sync_tolerance']} must be "
-          f"below 'sync_max_age' = {v['sync_max_age']} (frames would be dropped before they could pair)")
-    _need(v["time_jump_tolerance"] > v["max_measurement_delay"], f"parameter 'time_jump_tolerance' = "
-          f"{v['time_jump_tolerance']} must exceed 'max_measurement_delay' = {v['max_measurement_delay']}")
+# -- the one factory: parameters -> the core's objects ---------------------------------------------------------
+def _core(cls: type, cfg: ComEstimatorConfig, **given: Any) -> Any:
+    """``cls`` (a core dataclass) with each field from the parameter of its name; fields without a parameter
+    keep the core's default, ``given`` ones are passed as they are."""
+    names = set(cfg.names())
+    kwargs = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(cls)
+              if f.init and f.name in names and f.name not in given}
+    return cls(**kwargs, **given)
 
 
-def ukf_config(v: dict[str, Any]) -> UkfConfig:
-    return UkfConfig(model=v["motion_model"], sigma_v=v["sigma_v"], sigma_omega=v["sigma_omega"],
-                     position_noise=v["position_noise"], velocity_damping=v["velocity_damping"], obs_sigma=tuple(v["obs_sigma"]),
-                     init_sigma_v=v["init_sigma_v"], init_sigma_omega=v["init_sigma_omega"],
-                     max_step=v["max_predict_step"])
-
-
-def tracker_config(v: dict[str, Any]) -> TrackerConfig:
-    _need(v["time_jump_tolerance"] > v["max_measurement_delay"], f"parameter 'time_jump_tolerance' = "
-          f"{v['time_jump_tolerance']} must exceed 'max_measurement_delay' = {v['max_measurement_delay']}")
-    return TrackerConfig(gate_chi2=v["gate_chi2"], max_consecutive_rejections=v["max_consecutive_rejections"],
-                         prediction_horizon=v["prediction_horizon"], max_measurement_delay=v["max_measurement_delay"],
-                         time_jump_tolerance=v["time_jump_tolerance"])
-
-
-def measurer(v: dict[str, Any]) -> ComMeasurer:
-    lookup = DepthLookup(half_window=v["depth_half_window"], min_depth=v["depth_min"], max_depth=v["depth_max"],
-                         min_valid=v["depth_min_valid"], band=v["depth_band"])
-    cfg = MeasurementConfig(min_confidence=v["min_keypoint_confidence"], min_torso_points=v["min_torso_points"],
-                            max_vote_spread=v["max_vote_spread"], roi_x=tuple(v["com_roi_x"]),
-                            roi_y=tuple(v["com_roi_y"]), min_height=v["torso_min_height"],
-                            max_height=v["torso_max_height"], lookup=lookup)
-    ext = CameraExtrinsics(tuple(v["camera_position"]), tuple(v["camera_rpy"]))
-    body = EllipsoidBodyModel(depth_offset_upper=v["com_depth_offset_upper"],
-                              depth_offset_hips=v["com_depth_offset_hips"],
-                              shoulder_half_width=v["shoulder_half_width"], hip_half_width=v["hip_half_width"],
-                              lateral_offset=v["com_lateral_offset"], trunk_fraction=v["com_trunk_fraction"])
-    return ComMeasurer(ext, body, cfg)
-
-
-def build_pipeline(v: dict[str, Any] | None = None) -> ComPipeline:
-    """A fresh pipeline from validated parameter values (defaults if None)."""
-    v = defaults() if v is None else v
-    check(v)
-    matcher = StampMatcher(tolerance_ns=int(v["sync_tolerance"] * NS_PER_S),
-                           max_age_ns=int(v["sync_max_age"] * NS_PER_S))
-    return ComPipeline(measurer(v), ComTracker(ukf_config(v), tracker_config(v)), matcher)
+def build_pipeline(v: dict[str, Any] | ComEstimatorConfig | None = None) -> ComPipeline:
+    """A fresh pipeline from a config or validated parameter values (defaults if None): the one place that
+    maps the parameters to the core's objects (UKF, tracker logic, depth lookup, body model, measurement,
+    camera pose, pairing)."""
+    cfg = ComEstimatorConfig.defaults() if v is None else check(v)
+    lookup = _core(DepthLookup, cfg)
+    measurer = ComMeasurer(CameraExtrinsics(cfg.camera_position, cfg.camera_rpy), _core(EllipsoidBodyModel, cfg),
+                           _core(MeasurementConfig, cfg, lookup=lookup))
+    tracker = ComTracker(_core(UkfConfig, cfg), _core(TrackerConfig, cfg))
+    matcher = StampMatcher(tolerance_ns=int(cfg.sync_tolerance * NS_PER_S), max_age_ns=int(cfg.sync_max_age * NS_PER_S))
+    return ComPipeline(measurer, tracker, matcher)

@@ -22,18 +22,19 @@ from gaitstab_ros.com.types import CameraIntrinsics, KeypointFrame
 class DepthLookup:
     """How the depth of a keypoint is read from the image.
 
-    ``half_window`` [px]: the window is (2 * half_window + 1)^2 depth pixels around the keypoint;
-    ``min_depth``/``max_depth`` [m]: readings outside are holes; ``min_valid`` [pixels]: fewer valid
-    readings and the keypoint has no depth; ``band`` [m]: only readings within ``band`` of the window's
-    near quartile are kept (the user is the nearest surface; a window straddling the body's silhouette
-    must not average the body with the background); the depth is their median.
+    ``depth_half_window`` [px]: the window is (2 * depth_half_window + 1)^2 depth pixels around the
+    keypoint; ``depth_min``/``depth_max`` [m]: readings outside are holes; ``depth_min_valid`` [pixels]: fewer
+    valid readings and the keypoint has no depth; ``depth_band`` [m]: only readings within ``depth_band`` of
+    the window's near quartile are kept (the user is the nearest surface; a window straddling the body's
+    silhouette must not average the body with the background); the depth is their median. The fields are
+    named as the com_estimator parameters that set them (``gaitstab_ros.com.config``).
     """
 
-    half_window: int = 2
-    min_depth: float = 0.2
-    max_depth: float = 4.0
-    min_valid: int = 3
-    band: float = 0.08
+    depth_half_window: int = 2
+    depth_min: float = 0.2
+    depth_max: float = 4.0
+    depth_min_valid: int = 3
+    depth_band: float = 0.08
 
 
 def depth_to_metres(raw: np.ndarray, encoding: str) -> np.ndarray:
@@ -61,13 +62,13 @@ def robust_depth(depth_m: np.ndarray, u: np.ndarray, v: np.ndarray, lookup: Dept
     """Depth [m] at keypoint pixels ``(u, v)`` (corner-origin coordinates *in this depth image*).
 
     Returns an array like ``u``; NaN where the keypoint is off the image, non-finite, or its window has
-    fewer than ``lookup.min_valid`` usable readings.
+    fewer than ``lookup.depth_min_valid`` usable readings.
     """
     u = np.atleast_1d(np.asarray(u, dtype=float))
     v = np.atleast_1d(np.asarray(v, dtype=float))
     h, w = depth_m.shape
     out = np.full(u.shape, np.nan)
-    r = lookup.half_window
+    r = lookup.depth_half_window
     for k, (uk, vk) in enumerate(zip(u.ravel().tolist(), v.ravel().tolist())):
         if not (0.0 <= uk < w and 0.0 <= vk < h):  # off the image, or NaN
             continue
@@ -81,16 +82,17 @@ def robust_depth(depth_m: np.ndarray, u: np.ndarray, v: np.ndarray, lookup: Dept
 
 
 def _window_depth(readings: list[float], lookup: DepthLookup) -> float | None:
-    """The median [m] of the ``readings`` [m] within ``lookup.band`` of their near quartile, counting only
-    readings in [min_depth, max_depth] (NaN and inf are not); None with fewer than ``min_valid`` of them."""
-    lo_d, hi_d = lookup.min_depth, lookup.max_depth
+    """The median [m] of the ``readings`` [m] within ``lookup.depth_band`` of their near quartile, counting
+    only readings in [depth_min, depth_max] (NaN and inf are not); None with fewer than ``depth_min_valid``
+    of them."""
+    lo_d, hi_d = lookup.depth_min, lookup.depth_max
     good = sorted(z for z in readings if lo_d <= z <= hi_d)
     n = len(good)
-    if n < lookup.min_valid or n == 0:
+    if n < lookup.depth_min_valid or n == 0:
         return None
     z_ref = good[(n - 1) // 4]
-    lo = bisect.bisect_left(good, z_ref - lookup.band)
-    hi = bisect.bisect_right(good, z_ref + lookup.band)
+    lo = bisect.bisect_left(good, z_ref - lookup.depth_band)
+    hi = bisect.bisect_right(good, z_ref + lookup.depth_band)
     m = hi - lo  # >= 1: z_ref itself; the values are sorted, so the median is the middle one(s)
     return 0.5 * (good[lo + (m - 1) // 2] + good[lo + m // 2])
 

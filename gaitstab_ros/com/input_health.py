@@ -2,7 +2,7 @@
 
 Plain Python (no rclpy): the node calls :meth:`ComInputHealth.update` once per input message with its stamp and
 the node clock when the callback started, and :meth:`ComInputHealth.report` once per diagnostics period; the
-counting is :class:`gaitstab_ros.legs.scan_health.InputTiming`, one per stream (the leg tracker's scans are counted
+counting is :class:`gaitstab_ros.diagnostics.InputTiming`, one per stream (the leg tracker's scans are counted
 the same way):
 
 * ``gait_state`` (the laser's clock, one com_state is owed per message: a dropped one is a com_state never sent),
@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from typing import Mapping
 
-from gaitstab_ros.legs.scan_health import HealthReport, InputTiming, Level
+from gaitstab_ros.diagnostics import HealthReport, InputTiming, Level
 
 STREAMS = ("gait_state", "depth images", "body_keypoints")
 

@@ -6,7 +6,7 @@ Steps (paper Sec. III-B): lift the torso keypoints to 3D with the depth image an
 (:mod:`~gaitstab_ros.com.body_model`), drop votes outside the region where a user can be, and take the
 median. Votes farther than ``max_vote_spread`` from
 that median (a keypoint whose depth window saw the background, a left/right swap) are dropped; the rest
-give the CoM by the body model's ``combine`` (hips and upper trunk weighted by ``trunk_fraction``); a frame
+give the CoM by the body model's ``combine`` (hips and upper trunk weighted by ``com_trunk_fraction``); a frame
 left with fewer than ``min_torso_points`` votes is rejected.
 """
 
@@ -34,19 +34,19 @@ class Rejection(str, Enum):
 
 @dataclass(frozen=True)
 class MeasurementConfig:
-    """``min_confidence`` in [0, 1] for a keypoint to be used; ``min_torso_points`` consistent torso
-    keypoints needed; ``max_vote_spread`` [m]; ``roi_x``/``roi_y`` [m]: where in base_link a CoM can be (the
+    """``min_keypoint_confidence`` in [0, 1] for a keypoint to be used; ``min_torso_points`` consistent torso
+    keypoints needed; ``max_vote_spread`` [m]; ``com_roi_x``/``com_roi_y`` [m]: where in base_link a CoM can be (the
     user walks 0.3-0.9 m behind the sensors); a vote outside is a keypoint whose depth came from the
-    background and is dropped; ``min_height``/``max_height`` [m]: torso points outside this band of
+    background and is dropped; ``torso_min_height``/``torso_max_height`` [m]: torso points outside this band of
     base_link z are dropped (floor, ceiling); the depth lookup as in :class:`DepthLookup`."""
 
-    min_confidence: float = 0.3
+    min_keypoint_confidence: float = 0.3
     min_torso_points: int = 2
     max_vote_spread: float = 0.12
-    roi_x: tuple[float, float] = (-1.4, -0.2)
-    roi_y: tuple[float, float] = (-0.7, 0.7)
-    min_height: float = 0.3
-    max_height: float = 2.2
+    com_roi_x: tuple[float, float] = (-1.4, -0.2)
+    com_roi_y: tuple[float, float] = (-0.7, 0.7)
+    torso_min_height: float = 0.3
+    torso_max_height: float = 2.2
     lookup: DepthLookup = field(default_factory=DepthLookup)
 
 
@@ -101,9 +101,9 @@ class ComMeasurer:
         rows = layout.rows
         pts = self.extrinsics.optical_to_base(
             lift_pixels(frame.uv[rows], frame.confidence[rows], (frame.width, frame.height), depth_m, K,
-                        min_confidence=self.cfg.min_confidence, lookup=self.cfg.lookup))
+                        min_confidence=self.cfg.min_keypoint_confidence, lookup=self.cfg.lookup))
         z = pts[:, 2]
-        ok = np.isfinite(pts).all(axis=1) & (z >= self.cfg.min_height) & (z <= self.cfg.max_height)
+        ok = np.isfinite(pts).all(axis=1) & (z >= self.cfg.torso_min_height) & (z <= self.cfg.torso_max_height)
         return pts[ok], layout.offsets[ok], tuple(compress(layout.names, ok.tolist()))
 
     def torso_points(self, frame: KeypointFrame, depth_m: np.ndarray, K: CameraIntrinsics) -> tuple[np.ndarray, tuple[str, ...]]:
@@ -144,7 +144,7 @@ class ComMeasurer:
         """Which CoM votes (N, 2) [m] lie in the region of base_link where a user can be."""
         c = self.cfg
         x, y = votes[:, 0], votes[:, 1]
-        return (x >= c.roi_x[0]) & (x <= c.roi_x[1]) & (y >= c.roi_y[0]) & (y <= c.roi_y[1])
+        return (x >= c.com_roi_x[0]) & (x <= c.com_roi_x[1]) & (y >= c.com_roi_y[0]) & (y <= c.com_roi_y[1])
 
 
 def _median(a: np.ndarray) -> np.ndarray:

@@ -5,7 +5,8 @@ images (metres), keypoint frames, and gait_state stamps. Keypoint frames and dep
 stamp (:class:`~gaitstab_ros.com.sync.StampMatcher`); each pair gives a CoM detection or a rejection
 (:class:`~gaitstab_ros.com.measurement.ComMeasurer`) that goes to the tracker
 (:class:`~gaitstab_ros.com.estimator.ComTracker`); every gait_state stamp gets one estimate.
-Nothing here raises on bad data: it is counted in :attr:`ComPipeline.counters`.
+Nothing here raises on bad data: it is counted in :attr:`ComPipeline.counters`. Messages come in through
+:func:`gaitstab_ros.messages.camera.feed`, which decodes them and counts the malformed ones (:meth:`bad_input`).
 """
 
 from __future__ import annotations
@@ -48,17 +49,11 @@ class ComPipeline:
 
     def add_keypoints(self, frame: KeypointFrame) -> list[DetectionRecord]:
         self.counters.keypoint_frames += 1
-        pair = self.matcher.add_a(frame.stamp_ns, frame)
-        out = [] if pair is None else [self._process(*pair)]
-        self._sync_counters()
-        return out
+        return self._paired(self.matcher.add_a(frame.stamp_ns, frame))
 
     def add_depth(self, depth: DepthFrame) -> list[DetectionRecord]:
         self.counters.depth_frames += 1
-        pair = self.matcher.add_b(depth.stamp_ns, depth)
-        out = [] if pair is None else [self._process(*pair)]
-        self._sync_counters()
-        return out
+        return self._paired(self.matcher.add_b(depth.stamp_ns, depth))
 
     def estimate(self, stamp_ns: int) -> ComEstimate:
         est = self.tracker.estimate(stamp_ns)
@@ -66,6 +61,12 @@ class ComPipeline:
         return est
 
     # -- internals ------------------------------------------------------------------------------------
+    def _paired(self, pair: tuple[KeypointFrame, DepthFrame] | None) -> list[DetectionRecord]:
+        """The record of the pair a new input completed (none if it completed none), counters synced."""
+        out = [] if pair is None else [self._process(*pair)]
+        self._sync_counters()
+        return out
+
     def _process(self, frame: KeypointFrame, depth: DepthFrame) -> DetectionRecord:
         K = self.camera_info
         if K is not None and depth.depth_m.shape != (K.height, K.width):

@@ -14,21 +14,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-# Columns: the optical frame's x (right), y (down), z (forward) expressed in the camera body frame.
-R_BODY_OPTICAL = np.array([[0.0, 0.0, 1.0],
-                           [-1.0, 0.0, 0.0],
-                           [0.0, -1.0, 0.0]])
-
-
-def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """R = Rz(yaw) @ Ry(pitch) @ Rx(roll) (fixed-axis XYZ, URDF ``rpy``)."""
-    cr, sr = np.cos(roll), np.sin(roll)
-    cp, sp = np.cos(pitch), np.sin(pitch)
-    cy, sy = np.cos(yaw), np.sin(yaw)
-    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
-    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
-    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
-    return rz @ ry @ rx
+# R_BODY_OPTICAL (columns: the optical frame's x (right), y (down), z (forward) in the camera body frame) and
+# rotation_rpy (R = Rz(yaw) @ Ry(pitch) @ Rx(roll)) are the project's one definition, shared with the /tf_static
+# checks and the simulator.
+from gaitstab_ros.extrinsics import R_BODY_OPTICAL, rotation_rpy
 
 
 @dataclass(frozen=True)

@@ -18,8 +18,8 @@ noise ``position_noise`` [m/sqrt(s)] adds sigma_p^2 dt to both positions (0 in t
 optional ``velocity_damping`` lambda [1/s] lets the speed decay, v' = exp(-lambda dt) v + eta_v (0 in the
 paper): the CoM relative to the rollator has no lasting speed, and without damping a camera gap is
 bridged by flying off at the last speed.
-Predictions longer than ``max_step`` [s] are split into equal sub-steps (the paper's model changes with
-dt, since its direction of motion is omega * dt). The estimator predicts to every gait_state stamp, so
+Predictions longer than ``max_predict_step`` [s] are split into equal sub-steps (the paper's model changes
+with dt, since its direction of motion is omega * dt). The estimator predicts to every gait_state stamp, so
 in operation each prediction is one LRF period.
 
 Observation: the detected CoM (qx, qy), linear, noise SD ``obs_sigma`` = (0.15, 0.20) m in the paper.
@@ -62,12 +62,14 @@ def _wrap(a):
 class UkfConfig:
     """Noise and initialisation of the CoM filter (see module docstring for the meaning).
 
-    ``sigma_v`` [m/s per sqrt(s)], ``sigma_omega`` [rad/s per sqrt(s)], ``position_noise`` [m/sqrt(s)],
-    ``velocity_damping`` [1/s] (0: none, the paper), ``obs_sigma`` (x, y) [m], ``init_sigma_v`` [m/s] and ``init_sigma_omega`` [rad/s] are the initial SDs
-    of the unobserved velocities, ``init_sigma_theta`` [rad] the CTRV heading's, ``max_step`` [s].
+    ``motion_model`` (one of ``MODELS``), ``sigma_v`` [m/s per sqrt(s)], ``sigma_omega`` [rad/s per sqrt(s)],
+    ``position_noise`` [m/sqrt(s)], ``velocity_damping`` [1/s] (0: none, the paper), ``obs_sigma`` (x, y) [m],
+    ``init_sigma_v`` [m/s] and ``init_sigma_omega`` [rad/s] are the initial SDs of the unobserved velocities,
+    ``init_sigma_theta`` [rad] the CTRV heading's, ``max_predict_step`` [s]. The fields are named as the
+    com_estimator parameters that set them (``gaitstab_ros.com.config``; ``init_sigma_theta`` has none).
     """
 
-    model: str = "paper"
+    motion_model: str = "paper"
     sigma_v: float = 0.98
     sigma_omega: float = 1.88
     position_noise: float = 0.0          # the paper's model; the project default (config.py) is 0.3
@@ -76,13 +78,13 @@ class UkfConfig:
     init_sigma_v: float = 0.5
     init_sigma_omega: float = 1.0
     init_sigma_theta: float = MAX_SD_HEADING
-    max_step: float = 0.05
+    max_predict_step: float = 0.05
 
     def __post_init__(self) -> None:
-        if self.model not in MODELS:
-            raise ValueError(f"unknown CoM motion model {self.model!r}; choose one of {MODELS}")
-        if min(self.obs_sigma) <= 0 or self.max_step <= 0:
-            raise ValueError("obs_sigma and max_step must be positive")
+        if self.motion_model not in MODELS:
+            raise ValueError(f"unknown CoM motion model {self.motion_model!r}; choose one of {MODELS}")
+        if min(self.obs_sigma) <= 0 or self.max_predict_step <= 0:
+            raise ValueError("obs_sigma and max_predict_step must be positive")
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -211,7 +213,7 @@ class CtrvModel:
 
 
 def make_model(cfg: UkfConfig):
-    return PaperModel(cfg) if cfg.model == "paper" else CtrvModel(cfg)
+    return PaperModel(cfg) if cfg.motion_model == "paper" else CtrvModel(cfg)
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -340,11 +342,12 @@ class ComUkf:
 
     # -- steps ------------------------------------------------------------------------------------------
     def predict(self, dt: float) -> None:
-        """Propagate by ``dt`` [s] (>= 0), in sub-steps of at most ``max_step`` (at most ``MAX_SUBSTEPS``
-        of them: a gap of minutes costs no more than 5 s; by then the covariance caps hold anyway)."""
+        """Propagate by ``dt`` [s] (>= 0), in sub-steps of at most ``max_predict_step`` (at most
+        ``MAX_SUBSTEPS`` of them: a gap of minutes costs no more than 5 s; by then the covariance caps hold
+        anyway)."""
         if dt <= 0.0:
             return
-        n = min(MAX_SUBSTEPS, max(1, math.ceil(dt / self.cfg.max_step - 1e-9)))
+        n = min(MAX_SUBSTEPS, max(1, math.ceil(dt / self.cfg.max_predict_step - 1e-9)))
         h = dt / n
         for _ in range(n):
             self.kf.predict(h, self.model.Q(self.kf.x, h))

@@ -9,7 +9,7 @@ host holds and where no DDS participant of any program is bound: each gaitstab r
 ``flock`` on a lock file per id for as long as it lives, so the claim ends with the process, even a killed one;
 other programs are seen by their UDP sockets on the domain's ports (``/proc/net/udp``, ``udp6``: RTPS puts
 every participant of domain ``d`` on ports 7400 + 250 d .. + 249). A program that joins a domain after the
-claim is not seen; the replay's publisher check (``gaitstab_nodes.replay``) catches what it publishes.
+claim is not seen; the replay's publisher check (``gaitstab_ros.rostools.replay``) catches what it publishes.
 """
 
 from __future__ import annotations

@@ -8,9 +8,11 @@ Both legs' positions at laser height and the gait phase from one planar scan at 
   (with :mod:`~gaitstab_ros.legs.motion`, :mod:`~gaitstab_ros.legs.pda`, :mod:`~gaitstab_ros.legs.imm`,
   :mod:`~gaitstab_ros.legs.resample`)
 - :mod:`~gaitstab_ros.legs.tracker`: :class:`LegTracker`, track start / loss / reset, one call per scan
-- :mod:`~gaitstab_ros.legs.baseline`: nearest-neighbour Kalman filters + rule, for comparison
-- :mod:`~gaitstab_ros.legs.evaluate`, :mod:`~gaitstab_ros.legs.metrics`, :mod:`~gaitstab_ros.legs.bench`,
-  :mod:`~gaitstab_ros.legs.realscans`: offline evaluation, benchmark, real recordings (``gaitstab evaluate
-  legs``, ``gaitstab evaluate legs-real``, ``gaitstab bench legs``)
-- :mod:`~gaitstab_ros.legs.synthetic`: ray-cast scans of two legs for tests and the benchmark
+- :mod:`~gaitstab_ros.legs.estimate`: the tracker's output per scan (mirrors gaitstab_msgs/GaitState)
+- :mod:`~gaitstab_ros.legs.static_map`: memory of static objects for a fixed laser
+- :mod:`~gaitstab_ros.legs.scan_health`: the input's health for ``/diagnostics``
+
+The tracker's tools (evaluation, metrics, benchmark, real recordings, synthetic scans, the nearest-neighbour
+baseline) are in :mod:`gaitstab_ros.lab.legs`; the ``gaitstab evaluate legs`` / ``bench legs`` front-ends in
+:mod:`gaitstab_ros.cli`. Nothing here imports them.
 """

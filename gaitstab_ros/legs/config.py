@@ -1,7 +1,8 @@
 """Parameters of the leg tracker: one :class:`ParamSpec` list shared by the node and the offline tools.
 
 ``PARAMS`` is what ``config/leg_tracker.yaml`` may set (node name ``leg_tracker``) and what ``gaitstab doctor``
-validates; :class:`LegTrackerConfig` is the frozen, typed view the core works with. Frames: the laser's pose is
+validates; :class:`LegTrackerConfig` is the frozen, typed view the core works with, generated from the specs, and
+``CHECKS`` the rules between parameters it runs. Frames: the laser's pose is
 given in ``base_link`` (x forward, y left, z up; the user walks behind the rollator at negative x); the region of
 interest is a rectangle in ``base_link``. Units are SI.
 """
@@ -9,13 +10,11 @@ interest is a rectangle in ``base_link``. Units are SI.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from gaitstab_ros.params import ParameterError, ParamSpec, load_params_file, validate_all
+from gaitstab_ros.params import Check, Config, ParamSpec, config_class, cross_check, validate_all
 
 NODE_NAME = "leg_tracker"
 
@@ -207,139 +206,86 @@ PARAMS += LEG_TRACKER_PARAMS
 _BY_NAME = {p.name: p for p in PARAMS}
 
 
-@dataclass(frozen=True)
-class LegTrackerConfig:
-    """Validated tracker parameters (see ``PARAMS`` for meaning and units)."""
+# -- rules between parameters (each range alone is its spec's) ------------------------------------------------
+@cross_check("roi_x_min", "roi_x_max", "roi_y_min", "roi_y_max")
+def _roi_not_empty(v) -> str | None:
+    if not (v.roi_x_min < v.roi_x_max and v.roi_y_min < v.roi_y_max):
+        return "region of interest is empty: need roi_x_min < roi_x_max and roi_y_min < roi_y_max"
+    return None
 
-    seed: int
-    frame_id: str
-    laser_x: float
-    laser_y: float
-    laser_yaw: float
-    roi_x_min: float
-    roi_x_max: float
-    roi_y_min: float
-    roi_y_max: float
-    ignore_circles: tuple[float, ...]
-    jump_distance: float
-    wall_tolerance: float
-    min_points: int
-    leg_width_min: float
-    leg_width_max: float
-    blob_width_max: float
-    leg_radius: float
-    centre_depth_per_width: float
-    width_window: int
-    max_fit_residual: float
-    max_leg_radius: float
-    particles_per_mode: int
-    init_position_std: float
-    init_velocity_std: float
-    stance_velocity_std: float
-    swing_velocity_spread: float
-    stance_damping: float
-    swing_damping: float
-    preswing_speed_share: float
-    loading_speed_share: float
-    swing_speed_init: float
-    swing_speed_min: float
-    lateral_velocity_std: float
-    lateral_damping: float
-    speed_tau: float
-    measurement_std: float
-    merged_measurement_std: float
-    detection_probability: float
-    clutter_density: float
-    gate_probability: float
-    lateral_order_margin: float
-    transition_matrix: tuple[float, ...]
-    transition_dt: float
-    terminal_swing: bool
-    terminal_swing_stay: float
-    leading_foot_scale: float
-    double_support_min_separation: float
-    double_support_separation_width: float
-    initial_mode_probabilities: tuple[float, ...]
-    visible_threshold: float
-    reacquire_after: float
-    max_coast_time: float
-    max_one_leg_time: float
-    one_leg_start: bool
-    max_position_std: float
-    static_after: float
-    user_x: float
-    user_y: float
-    user_start_radius: float
-    user_max_offset: float
-    max_lateral_separation: float
-    min_leg_separation: float
-    max_leg_separation: float
-    max_time_gap: float
-    laser_frame: str
-    roi_warn_after: float
-    diagnostics_period: float
-    max_input_delay: float
 
-    def __post_init__(self) -> None:
-        if not (self.roi_x_min < self.roi_x_max and self.roi_y_min < self.roi_y_max):
-            raise ParameterError("region of interest is empty: need roi_x_min < roi_x_max and roi_y_min < roi_y_max")
-        if not self.leg_width_max <= self.blob_width_max:
-            raise ParameterError("leg_width_max must not exceed blob_width_max")
-        if not self.leg_width_min <= self.leg_width_max:
-            raise ParameterError("leg_width_min must not exceed leg_width_max")
-        if not self.min_leg_separation < self.max_leg_separation:
-            raise ParameterError("min_leg_separation must be below max_leg_separation")
-        if not self.min_leg_separation < self.max_lateral_separation:
-            raise ParameterError("min_leg_separation must be below max_lateral_separation (no leg pair could start "
-                                 "a track)")
-        # the start region (a disc round user_x, user_y) must reach into the region of interest, or no track starts
-        gap_x = max(self.roi_x_min - self.user_x, 0.0, self.user_x - self.roi_x_max)
-        gap_y = max(self.roi_y_min - self.user_y, 0.0, self.user_y - self.roi_y_max)
-        if not math.hypot(gap_x, gap_y) < self.user_start_radius:
-            raise ParameterError(f"the start region (user_start_radius {self.user_start_radius} m round user_x, "
-                                 f"user_y = {self.user_x}, {self.user_y}) lies outside the region of interest "
-                                 "(roi_x_min..roi_x_max, roi_y_min..roi_y_max): no track could start")
-        rows = np.asarray(self.transition_matrix, float).reshape(4, 4).sum(axis=1)
-        if not np.allclose(rows, 1.0, atol=1e-6):
-            raise ParameterError(f"transition_matrix rows must sum to 1, got {np.round(rows, 6).tolist()}")
-        if len(self.ignore_circles) % 3:
-            raise ParameterError("ignore_circles must hold x, y, radius triples (a multiple of 3 numbers)")
-        if not self.user_start_radius <= self.user_max_offset:
-            raise ParameterError("user_start_radius must not exceed user_max_offset (a track started at the edge "
-                                 "of the start region would be dropped at once)")
-        if not math.isclose(sum(self.initial_mode_probabilities), 1.0, abs_tol=1e-6):
-            raise ParameterError("initial_mode_probabilities must sum to 1")
+@cross_check("leg_width_max", "blob_width_max")
+def _leg_below_blob(v) -> str | None:
+    return None if v.leg_width_max <= v.blob_width_max else "leg_width_max must not exceed blob_width_max"
 
-    # -- construction ------------------------------------------------------------------------------------
-    @classmethod
-    def from_values(cls, values: dict[str, Any]) -> "LegTrackerConfig":
-        """From a dict of parameter values (missing ones take their defaults); validated."""
-        v = validate_all(PARAMS, values)
-        v = {k: v[k] for k in (f.name for f in fields(cls))}
-        v["transition_matrix"] = tuple(float(x) for x in v["transition_matrix"])
-        v["initial_mode_probabilities"] = tuple(float(x) for x in v["initial_mode_probabilities"])
-        v["ignore_circles"] = tuple(float(x) for x in v["ignore_circles"])
-        return cls(**v)
 
-    @classmethod
-    def from_file(cls, path: Path | str, overrides: dict[str, Any] | None = None) -> "LegTrackerConfig":
-        """From a ROS 2 params file (section ``/leg_tracker``), then ``overrides`` on top."""
-        values = load_params_file(path, NODE_NAME, PARAMS)
-        values.update(overrides or {})
-        return cls.from_values(values)
+@cross_check("leg_width_min", "leg_width_max")
+def _leg_widths(v) -> str | None:
+    return None if v.leg_width_min <= v.leg_width_max else "leg_width_min must not exceed leg_width_max"
 
-    @classmethod
-    def default(cls, **overrides: Any) -> "LegTrackerConfig":
-        return cls.from_values(overrides)
 
-    def replace(self, **changes: Any) -> "LegTrackerConfig":
-        """A copy with some parameters changed (validated again)."""
-        values = {f.name: getattr(self, f.name) for f in fields(self)}
-        values["transition_matrix"] = list(values["transition_matrix"])
-        values["initial_mode_probabilities"] = list(values["initial_mode_probabilities"])
-        values["ignore_circles"] = list(values["ignore_circles"])
-        values.update(changes)
-        return LegTrackerConfig.from_values(values)
+@cross_check("min_leg_separation", "max_leg_separation")
+def _leg_separations(v) -> str | None:
+    return (None if v.min_leg_separation < v.max_leg_separation
+            else "min_leg_separation must be below max_leg_separation")
+
+
+@cross_check("min_leg_separation", "max_lateral_separation")
+def _lateral_separation(v) -> str | None:
+    return (None if v.min_leg_separation < v.max_lateral_separation
+            else "min_leg_separation must be below max_lateral_separation (no leg pair could start a track)")
+
+
+@cross_check("roi_x_min", "roi_x_max", "roi_y_min", "roi_y_max", "user_x", "user_y", "user_start_radius")
+def _start_region_in_roi(v) -> str | None:
+    # the start region (a disc round user_x, user_y) must reach into the region of interest, or no track starts
+    gap_x = max(v.roi_x_min - v.user_x, 0.0, v.user_x - v.roi_x_max)
+    gap_y = max(v.roi_y_min - v.user_y, 0.0, v.user_y - v.roi_y_max)
+    if not math.hypot(gap_x, gap_y) < v.user_start_radius:
+        return (f"the start region (user_start_radius {v.user_start_radius} m round user_x, user_y = {v.user_x}, "
+                f"{v.user_y}) lies outside the region of interest (roi_x_min..roi_x_max, roi_y_min..roi_y_max): no "
+                "track could start")
+    return None
+
+
+@cross_check("transition_matrix")
+def _transition_rows(v) -> str | None:
+    rows = np.asarray(v.transition_matrix, float).reshape(4, 4).sum(axis=1)
+    if not np.allclose(rows, 1.0, atol=1e-6):
+        return f"transition_matrix rows must sum to 1, got {np.round(rows, 6).tolist()}"
+    return None
+
+
+@cross_check("ignore_circles")
+def _circle_triples(v) -> str | None:
+    if len(v.ignore_circles) % 3:
+        return "ignore_circles must hold x, y, radius triples (a multiple of 3 numbers)"
+    return None
+
+
+@cross_check("user_start_radius", "user_max_offset")
+def _start_inside_offset(v) -> str | None:
+    if not v.user_start_radius <= v.user_max_offset:
+        return ("user_start_radius must not exceed user_max_offset (a track started at the edge of the start region "
+                "would be dropped at once)")
+    return None
+
+
+@cross_check("initial_mode_probabilities")
+def _initial_modes(v) -> str | None:
+    ok = math.isclose(sum(v.initial_mode_probabilities), 1.0, abs_tol=1e-6)
+    return None if ok else "initial_mode_probabilities must sum to 1"
+
+
+CHECKS: list[Check] = [_roi_not_empty, _leg_below_blob, _leg_widths, _leg_separations, _lateral_separation,
+                       _start_region_in_roi, _transition_rows, _circle_triples, _start_inside_offset, _initial_modes]
+
+
+@config_class(PARAMS, checks=CHECKS, node=NODE_NAME)
+class LegTrackerConfig(Config):
+    """Validated tracker parameters: one field per spec of ``PARAMS`` (see there for meaning and units; arrays
+    are tuples), generated from the specs and checked by ``CHECKS`` whenever one is made (``from_values``,
+    ``from_file``, ``default``, ``replace``, keyword arguments)."""
 
     # -- derived -----------------------------------------------------------------------------------------
     @property

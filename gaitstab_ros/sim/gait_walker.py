@@ -37,7 +37,7 @@ Model (world frame ``odom``: x along the corridor, y left, z up; the rollator dr
     ``events`` with ``EVENT_FALL``: the labels stay Fall Risk over the whole fall.
 
 Safe and Fall Risk frames are *not* chosen here: apart from falls they follow from where the CoM goes
-relative to the feet (``gaitstab_ros.stability.margins``).
+relative to the feet (``gaitstab_ros.gait.margins``).
 """
 
 from __future__ import annotations

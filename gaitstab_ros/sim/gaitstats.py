@@ -8,7 +8,7 @@ roll-off), the usual cut-off for walking kinematics (Winter 2009, Ch. 3).
 * ``foot_contacts``: the file's own events, else detected (``detect_contacts``, Zeni et al. 2008).
 * ``phases``: the four gait phases (``GaitPhase``) per time, and which times the contacts cover.
 * ``segmental_com``: whole-body CoM from Winter's segment table.
-* ``margin_series`` / ``gait_statistics``: CoM-BoS margins (``gaitstab_ros.stability.margins``) and the
+* ``margin_series`` / ``gait_statistics``: CoM-BoS margins (``gaitstab_ros.gait.margins``) and the
   summary numbers used to compare the simulator with real walkers.
 """
 
@@ -21,7 +21,7 @@ from gaitstab_ros.sim.kinematics import COM_HAT_FROM_HIP as COM_HAT
 from gaitstab_ros.sim.kinematics import COM_SHANK, COM_THIGH, MASS_FOOT, MASS_HAT, MASS_SHANK, MASS_THIGH
 from gaitstab_ros.sim.mocap import LandmarkTrial
 from gaitstab_ros.sim.profiles import Body
-from gaitstab_ros.stability import margins
+from gaitstab_ros.gait import margins
 from gaitstab_ros.types import GaitPhase
 
 PHASE_UNKNOWN = 255  # phase value of times not covered by known contacts

@@ -14,6 +14,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from gaitstab_ros.extrinsics import rotation_rpy
+
 
 @dataclass(frozen=True)
 class Pose:
@@ -27,14 +29,9 @@ class Pose:
     roll: float = 0.0
 
     def rotation(self) -> np.ndarray:
-        """Rotation matrix base_link <- sensor body frame (x forward of the sensor, z up), ZYX Euler."""
-        cy, sy = math.cos(self.yaw), math.sin(self.yaw)
-        cp, sp = math.cos(self.pitch), math.sin(self.pitch)
-        cr, sr = math.cos(self.roll), math.sin(self.roll)
-        rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
-        ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
-        rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
-        return rz @ ry @ rx
+        """Rotation matrix base_link <- sensor body frame (x forward of the sensor, z up), ZYX Euler:
+        Rz(yaw) Ry(pitch) Rx(roll), the URDF rpy the nodes' parameters and /tf_static use."""
+        return rotation_rpy(self.roll, self.pitch, self.yaw)
 
     def quaternion(self) -> tuple[float, float, float, float]:
         """(x, y, z, w) of ``rotation()``."""

@@ -53,7 +53,7 @@ from gaitstab_ros.sim.rgbd import CameraConfig, DepthRenderer, KeypointDetector,
 from gaitstab_ros.sim.scene import Pose, Rollator, Room, make_room, optical_rotation
 from gaitstab_ros.sim.gait_walker import EVENT_FALL, EVENT_NAMES, simulate_walk
 from gaitstab_ros.sim.gait_walker import KinematicWalk as WalkTrajectory
-from gaitstab_ros.stability.margins import (LabelThresholds, convex_hull, episodes, extrapolated_com, is_double_support,
+from gaitstab_ros.gait.margins import (LabelThresholds, convex_hull, episodes, extrapolated_com, is_double_support,
                                             label_frames, pad_polygons, signed_distance_batch)
 from gaitstab_ros.types import GaitPhase, StabilityLabel
 

@@ -35,6 +35,10 @@ kept (its frames are in order; only the vouching is late); a FALL_RISK stays FAL
 node clock (the node calls it several times per period), so a controller hears within its deadline that
 the inputs stopped or are late, not only silence. It clears the window once the inputs are older than
 ``max_input_age``.
+
+The rules' parameters are a :class:`~gaitstab_ros.stability.config.MonitorConfig` (generated from the node's
+parameter specs, validated and cross-checked when it is made: ``off_threshold <= on_threshold`` and the like are
+checked there, not here). :meth:`FallRiskMonitor.reconfigure` takes a new threshold and hysteresis while it runs.
 """
 
 from __future__ import annotations
@@ -45,6 +49,8 @@ from typing import Callable, Protocol
 
 import numpy as np
 
+# the rules' parameters (validated, cross-checked) and those of them that may change while the node runs
+from gaitstab_ros.stability.config import RUNTIME_PARAMS, MonitorConfig
 from gaitstab_ros.stability.features import feature_vector
 
 SAFE, FALL_RISK, UNKNOWN = 0, 1, 2
@@ -81,28 +87,6 @@ class Decision:
     state: int
     reasons: int
     frames_in_window: int
-
-
-@dataclass(frozen=True)
-class MonitorConfig:
-    on_threshold: float = 0.5
-    off_threshold: float = 0.4
-    min_off_frames: int = 8
-    min_on_frames: int = 1  # consecutive frames at or above on_threshold before the alarm turns on
-    warmup_frames: int = 40
-    max_input_age: float = 0.25  # [s]
-    pair_timeout: float = 0.1  # [s] of data time
-    max_com_age: float = 1.0  # [s] CoM older than this (since its last camera detection) is beyond the horizon
-    alarm_beyond_horizon: bool = False  # publish FALL_RISK (never SAFE) from the window while the CoM is stale
-    max_clock_skew: float = 0.1  # [s] input stamps further ahead of the node clock are not trusted
-    heartbeat_period: float = 0.1  # [s] longest silence before an UNKNOWN heartbeat
-
-    def check(self) -> None:
-        """Cross-parameter checks (ValueError with the parameter names)."""
-        if not 0.0 <= self.off_threshold <= self.on_threshold <= 1.0:
-            raise ValueError("need 0 <= off_threshold <= on_threshold <= 1")
-        if self.heartbeat_period > self.max_input_age:
-            raise ValueError("heartbeat_period must not exceed max_input_age")
 
 
 class Hysteresis:
@@ -148,7 +132,8 @@ class FallRiskMonitor:
     """Feed it ``on_gait``/``on_com`` with the node clock ``now`` [ns]; each returns the decisions made."""
 
     def __init__(self, predictor: Predictor, cfg: MonitorConfig = MonitorConfig()):
-        cfg.check()
+        # a MonitorConfig is validated (ranges, off_threshold <= on_threshold, ...) when it is made
+        assert isinstance(cfg, MonitorConfig), f"FallRiskMonitor needs a MonitorConfig, got {type(cfg).__name__}"
         self.predictor = predictor
         self.cfg = cfg
         self._max_age = int(round(cfg.max_input_age * 1e9))
@@ -236,6 +221,20 @@ class FallRiskMonitor:
             return d
         self.counters["stale_at_publish"] += 1
         return Decision(d.stamp, d.probability, UNKNOWN, REASON_LEGS_STALE, d.frames_in_window)
+
+    def reconfigure(self, cfg: MonitorConfig) -> None:
+        """Take the alarm's threshold and hysteresis of ``cfg`` (on_threshold, off_threshold, min_off_frames,
+        min_on_frames: ``RUNTIME_PARAMS``, the node's parameters that may change at run time) from the next frame on, all four at once. The
+        alarm's state (on or off, the frames counted towards a change) is kept; the window is not touched.
+        ``cfg`` differing in any other rule is a ValueError (those are fixed at start)."""
+        assert isinstance(cfg, MonitorConfig), f"reconfigure needs a MonitorConfig, got {type(cfg).__name__}"
+        fixed = sorted(n for n in self.cfg.changes(cfg) if n not in RUNTIME_PARAMS)
+        if fixed:
+            raise ValueError(f"only the alarm's parameters ({', '.join(RUNTIME_PARAMS)}) change at run time, "
+                             f"not {', '.join(fixed)}")
+        h = self._hyst
+        h.on, h.off, h.min_off, h.min_on = cfg.on_threshold, cfg.off_threshold, cfg.min_off_frames, cfg.min_on_frames
+        self.cfg = cfg
 
     # -- internals --------------------------------------------------------------------------------------
     def _check_time(self, stamp: int) -> list[Decision]:

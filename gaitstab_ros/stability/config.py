@@ -1,9 +1,17 @@
-"""Parameters of the stability predictor node (``stability_predictor``), shared with offline tools."""
+"""Parameters of the stability predictor node (``stability_predictor``), shared with offline tools.
+
+``PARAMS`` is the node's spec list (``config/stability_predictor.yaml``), ``CHECKS`` the rules between its
+parameters; both generate the typed configs: :class:`StabilityConfig` (every parameter: the node, ``gaitstab
+doctor``) and :class:`MonitorConfig` (the decision rules' part, ``MONITOR_PARAMS``: what
+:class:`~gaitstab_ros.stability.alarm.FallRiskMonitor` and the offline event metrics take; it runs the checks over
+its own fields). The alarm's threshold and hysteresis (``RUNTIME_PARAMS``: on_threshold, off_threshold,
+min_off_frames, min_on_frames) may be set while the node runs (``ros2 param set``), validated by the same specs
+and checks; every other parameter is read-only.
+"""
 
 from __future__ import annotations
 
-from gaitstab_ros.params import ParamSpec
-from gaitstab_ros.stability.alarm import MonitorConfig
+from gaitstab_ros.params import Check, Config, ParamSpec, config_class, cross_check
 
 NODE_NAME = "stability_predictor"
 DEFAULT_MODEL = "stability_fc_lstm.json"
@@ -17,13 +25,15 @@ PARAMS: list[ParamSpec] = [
               "(differs from the trained model, see docs/performance.md)",
               choices=("windowed", "windowed_torch", "streaming")),
     ParamSpec("threads", 1, "BLAS / torch intra-op threads for inference", minimum=1, maximum=16),
-    ParamSpec("on_threshold", 0.5, "P(Fall Risk) at or above which the alarm turns on", minimum=0.0, maximum=1.0),
+    # the alarm: settable at run time (read_only=False), the rest of the monitor's rules are not
+    ParamSpec("on_threshold", 0.5, "P(Fall Risk) at or above which the alarm turns on", minimum=0.0, maximum=1.0,
+              read_only=False),
     ParamSpec("off_threshold", 0.4, "P(Fall Risk) below which frames count towards turning the alarm off",
-              minimum=0.0, maximum=1.0),
+              minimum=0.0, maximum=1.0, read_only=False),
     ParamSpec("min_off_frames", 8, "consecutive frames below off_threshold before the alarm turns off",
-              minimum=1, maximum=1000),
+              minimum=1, maximum=1000, read_only=False),
     ParamSpec("min_on_frames", 1, "consecutive frames at or above on_threshold before the alarm turns on "
-              "(a debounce against one-frame spikes)", minimum=1, maximum=100),
+              "(a debounce against one-frame spikes)", minimum=1, maximum=100, read_only=False),
     ParamSpec("warmup_frames", 40, "good consecutive frames in the window before SAFE/FALL_RISK is decided "
               "(UNKNOWN | WARMING_UP until then)", minimum=1, maximum=10000),
     ParamSpec("max_input_age", 0.25, "gait_state or com_state older than this on the node clock is stale",
@@ -52,29 +62,70 @@ PARAMS: list[ParamSpec] = [
 
 HEARTBEAT_CHECKS_PER_PERIOD = 4  # the node's heartbeat timer runs this many times per heartbeat_period
 
+_MONITOR_NAMES = ("on_threshold", "off_threshold", "min_off_frames", "min_on_frames", "warmup_frames",
+                  "max_input_age", "pair_timeout", "max_com_age", "alarm_beyond_horizon", "max_clock_skew",
+                  "heartbeat_period")
+MONITOR_PARAMS: list[ParamSpec] = [s for s in PARAMS if s.name in _MONITOR_NAMES]  # the monitor's part
+RUNTIME_PARAMS: tuple[str, ...] = tuple(s.name for s in PARAMS if not s.read_only)  # settable while running
 
-def monitor_config(values: dict) -> MonitorConfig:
-    """The monitor's configuration from validated parameters; cross-parameter checks raise ParameterError
-    (on_threshold >= off_threshold, heartbeat_period within max_input_age and the deadline, pair_timeout below
-    max_input_age). Run by the node at start-up and by ``gaitstab doctor``."""
-    from gaitstab_ros.params import ParameterError
 
-    cfg = MonitorConfig(on_threshold=values["on_threshold"], off_threshold=values["off_threshold"],
-                        min_off_frames=values["min_off_frames"], min_on_frames=values["min_on_frames"],
-                        warmup_frames=values["warmup_frames"],
-                        max_input_age=values["max_input_age"], pair_timeout=values["pair_timeout"],
-                        max_com_age=values["max_com_age"], alarm_beyond_horizon=values["alarm_beyond_horizon"],
-                        max_clock_skew=values["max_clock_skew"], heartbeat_period=values["heartbeat_period"])
-    try:
-        cfg.check()
-    except ValueError as exc:
-        raise ParameterError(str(exc)) from None
-    if not values["pair_timeout"] < values["max_input_age"]:
-        raise ParameterError(f"parameter 'pair_timeout' = {values['pair_timeout']} must be below 'max_input_age' = "
-                             f"{values['max_input_age']} (a gait_state waiting that long for its com_state would be "
-                             "stale when decided)")
-    worst_silence = values["heartbeat_period"] * (1 + 1 / HEARTBEAT_CHECKS_PER_PERIOD)
-    if worst_silence >= values["deadline"]:
-        raise ParameterError(f"heartbeat_period {values['heartbeat_period']} s can leave {worst_silence:.3f} s of "
-                             f"silence, not inside deadline {values['deadline']} s: lower heartbeat_period")
-    return cfg
+# -- rules between parameters (each range alone is its spec's) ------------------------------------------------
+@cross_check("off_threshold", "on_threshold")
+def _off_below_on(v) -> str | None:
+    if not v.off_threshold <= v.on_threshold:
+        return (f"parameter 'off_threshold' = {v.off_threshold} exceeds 'on_threshold' = {v.on_threshold}: need "
+                "off_threshold <= on_threshold (an alarm could never hold)")
+    return None
+
+
+@cross_check("heartbeat_period", "max_input_age")
+def _heartbeat_within_age(v) -> str | None:
+    if v.heartbeat_period > v.max_input_age:
+        return (f"parameter 'heartbeat_period' = {v.heartbeat_period} must not exceed 'max_input_age' = "
+                f"{v.max_input_age} (the inputs would be stale before a heartbeat says so)")
+    return None
+
+
+@cross_check("pair_timeout", "max_input_age")
+def _pairing_within_age(v) -> str | None:
+    if not v.pair_timeout < v.max_input_age:
+        return (f"parameter 'pair_timeout' = {v.pair_timeout} must be below 'max_input_age' = {v.max_input_age} (a "
+                "gait_state waiting that long for its com_state would be stale when decided)")
+    return None
+
+
+@cross_check("heartbeat_period", "deadline")
+def _heartbeat_within_deadline(v) -> str | None:
+    worst_silence = v.heartbeat_period * (1 + 1 / HEARTBEAT_CHECKS_PER_PERIOD)
+    if worst_silence >= v.deadline:
+        return (f"heartbeat_period {v.heartbeat_period} s can leave {worst_silence:.3f} s of silence, not inside "
+                f"deadline {v.deadline} s: lower heartbeat_period")
+    return None
+
+
+CHECKS: list[Check] = [_off_below_on, _heartbeat_within_age, _pairing_within_age, _heartbeat_within_deadline]
+
+
+@config_class(MONITOR_PARAMS, checks=CHECKS)
+class MonitorConfig(Config):
+    """The fall-risk monitor's rules (:mod:`gaitstab_ros.stability.alarm`): the ``MONITOR_PARAMS`` fields of the
+    node's parameters, with their defaults, validated by their specs and the ``CHECKS`` over them whenever one is
+    made."""
+
+
+@config_class(PARAMS, checks=CHECKS, node=NODE_NAME)
+class StabilityConfig(Config):
+    """Every ``stability_predictor`` parameter, validated by its spec and all of ``CHECKS``."""
+
+    @property
+    def monitor(self) -> MonitorConfig:
+        """The monitor's part."""
+        return MonitorConfig.from_config(self)
+
+
+def monitor_config(values) -> MonitorConfig:
+    """The monitor's configuration from the node's parameter values (a mapping, defaults for missing ones, or a
+    :class:`StabilityConfig`), validated with every check of the node (the deadline's too); ParameterError
+    otherwise. Run by the node at start-up and by ``gaitstab doctor``."""
+    cfg = values if isinstance(values, StabilityConfig) else StabilityConfig.from_values(values)
+    return cfg.monitor

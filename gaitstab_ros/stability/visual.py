@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaitstab_ros.stability.alarm import FALL_RISK, SAFE, ComSample, GaitSample
-from gaitstab_ros.stability.margins import base_of_support
+from gaitstab_ros.gait.margins import base_of_support
 
 FOOT_LENGTH, FOOT_WIDTH = 0.25, 0.09  # [m] typical adult foot
 STATE_COLOURS = {SAFE: (0.1, 0.8, 0.2, 0.9), FALL_RISK: (0.9, 0.1, 0.1, 0.9)}

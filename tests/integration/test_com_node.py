@@ -8,7 +8,6 @@ Without the leg tracker the gait clock is the simulator's ``/ground_truth/gait_s
 
 import json
 import math
-import signal
 import subprocess
 import sys
 import time
@@ -16,13 +15,15 @@ from pathlib import Path
 
 import pytest
 
+from fixtures.processes import NodeProcess, node_process  # tests/fixtures: the tests' child processes
 from gaitstab_ros.bag import BagReader
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(240)]
 
 ROOT = Path(__file__).resolve().parents[2]
 GAITSTAB = [sys.executable, "-m", "gaitstab_ros.cli"]
-NODE = [sys.executable, "-m", "gaitstab_nodes.com_estimator_node"]
+COM_ESTIMATOR = "gaitstab_nodes.com_estimator_node"
+NODE = [sys.executable, "-m", COM_ESTIMATOR]
 CONTRACT = """
 replay:
   timeout: 2.0
@@ -50,33 +51,20 @@ def sim_bag(tmp_path_factory) -> Path:
     return bags[0]
 
 
-def _start(env, *extra) -> subprocess.Popen:
-    cmd = NODE + ["--ros-args", "-p", "use_sim_time:=true", "-r", "gait_state:=/ground_truth/gait_state",
-                  "--params-file", str(ROOT / "config" / "com_estimator.yaml"), *extra]
-    return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
-def _stop(proc: subprocess.Popen) -> tuple[int, str]:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    return proc.returncode, proc.stdout.read() if proc.stdout else ""
+def _start(env, *extra, ready=None) -> NodeProcess:
+    return node_process(env, "--ros-args", "-p", "use_sim_time:=true", "-r", "gait_state:=/ground_truth/gait_state",
+                        "--params-file", str(ROOT / "config" / "com_estimator.yaml"), *extra, module=COM_ESTIMATOR,
+                        ready=ready)
 
 
 def test_one_com_state_per_gait_state_in_lockstep(ros_env, sim_bag, tmp_path):
     contract = tmp_path / "contract.yaml"
     contract.write_text(CONTRACT)
-    node = _start(ros_env)
-    try:
+    with _start(ros_env) as node:
         res = subprocess.run(GAITSTAB + ["replay", str(sim_bag), "--out", str(tmp_path / "out"), "--mode", "lockstep",
                                          "--contract", str(contract), "--summary-json", str(tmp_path / "s.json")],
                              env=ros_env, capture_output=True, text=True, timeout=180)
-    finally:
-        rc, log = _stop(node)
+    rc, log = node.returncode, node.output()
     assert res.returncode == 0, res.stdout + res.stderr + log
     assert rc == 0, log                                   # SIGINT: clean exit
     with BagReader(sim_bag) as b:
@@ -104,16 +92,10 @@ def test_bad_parameter_stops_the_node_with_a_message(ros_env):
 
 @pytest.mark.parametrize("when", ["starting", "running"])
 def test_sigint_exits_zero(ros_env, when):
-    node = _start(ros_env)
-    if when == "running":
-        lines = []
-        while not any("CoM UKF" in ln for ln in lines):   # the start-up log line
-            line = node.stdout.readline()
-            assert line, "".join(lines)
-            lines.append(line)
-    else:
-        time.sleep(0.5)
-    rc, log = _stop(node)
+    with _start(ros_env, ready="CoM UKF" if when == "running" else None) as node:  # the start-up log line
+        if when == "starting":
+            time.sleep(0.5)  # SIGINT half a second into the start-up
+    rc, log = node.returncode, node.output()
     assert rc == 0, log
     assert "Traceback" not in log
 
@@ -124,15 +106,14 @@ def test_diagnostics_count_dropped_and_late_inputs(ros_env):
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import Image
-    from test_leg_tracker_node import RosClient, start_node, stop_process  # same folder: shared node helpers
+    from test_leg_tracker_node import RosClient  # same folder: the in-process rclpy client
 
     from gaitstab_msgs.msg import GaitState
     from gaitstab_nodes.qos import STATE_QOS
 
-    proc = start_node(ros_env, "gaitstab_nodes.com_estimator_node", "--params-file",
-                      str(ROOT / "config" / "com_estimator.yaml"), "-p", "diagnostics_period:=0.25")
     statuses = []
-    try:
+    with node_process(ros_env, "--ros-args", "--params-file", str(ROOT / "config" / "com_estimator.yaml"),
+                      "-p", "diagnostics_period:=0.25", module=COM_ESTIMATOR) as proc:
         with RosClient("test_com_diagnostics") as c:
             c.node.create_subscription(DiagnosticArray, "diagnostics",
                                        lambda m: statuses.extend((time.monotonic(), s) for s in m.status
@@ -166,8 +147,7 @@ def test_diagnostics_count_dropped_and_late_inputs(ros_env):
             c.spin_until(lambda: values()["gait_state late"] == "10" and values()["gait_state received"] == "70", 20,
                          "the late gait_state counted", proc)
             v = values()
-    finally:
-        log = stop_process(proc)
+    log = proc.output()
     assert proc.returncode == 0, log
     assert "Traceback" not in log
     assert v["gait_state dropped"] == "20", v  # 19 in the chain, and the one between it and the first 40

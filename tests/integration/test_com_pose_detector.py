@@ -2,14 +2,12 @@
 the project's keypoint names, both shoulders of a real photograph found. Skipped without MediaPipe."""
 
 import os
-import signal
-import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
 
+from fixtures.processes import node_process  # tests/fixtures: the tests' child processes
 from gaitstab_ros.com.keypoints import KEYPOINT_NAMES
 from gaitstab_ros.com.mediapipe_backend import INSTALL_HINT, mediapipe_available
 
@@ -43,38 +41,31 @@ def test_detector_node_publishes_keypoints_with_the_image_stamp(ros_env):
 
     from gaitstab_msgs.msg import BodyKeypoints
 
-    proc = subprocess.Popen([sys.executable, "-m", "gaitstab_nodes.pose_detector_node"], env=ros_env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    ctx = Context()
-    rclpy.init(args=[], context=ctx)
-    try:
-        node = Node("test_pose_client", context=ctx)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-        got = []
-        node.create_subscription(BodyKeypoints, "body_keypoints", got.append, 10)
-        pub = node.create_publisher(Image, "camera/color/image_raw", qos_profile_sensor_data)
-        deadline = time.monotonic() + 90
-        stamp = 1_700_000_000_123_456_789
-        while not got and time.monotonic() < deadline:
-            if pub.get_subscription_count() > 0:
-                pub.publish(_image_msg(Image, stamp))
-            ex.spin_once(timeout_sec=0.5)
-        assert got, "no body_keypoints within 90 s"
-        msg = got[0]
-        assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == divmod(stamp, 1_000_000_000)
-        assert msg.header.frame_id == "camera_color_optical_frame"
-        assert (msg.image_width, msg.image_height) == (640, 600)
-        kp = {k.name: k for k in msg.keypoints}
-        assert tuple(k.name for k in msg.keypoints) == KEYPOINT_NAMES
-        for side, u in (("left_shoulder", 455 + 64), ("right_shoulder", 95 + 64)):
-            assert kp[side].confidence > 0.9 and abs(kp[side].u - u) < 45 and abs(kp[side].v - 426) < 45
-    finally:
-        rclpy.shutdown(context=ctx)
-        proc.send_signal(signal.SIGINT)
+    with node_process(ros_env, module="gaitstab_nodes.pose_detector_node", stop_timeout=15) as proc:
+        ctx = Context()
+        rclpy.init(args=[], context=ctx)
         try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 0, proc.stdout.read()
+            node = Node("test_pose_client", context=ctx)
+            ex = SingleThreadedExecutor(context=ctx)
+            ex.add_node(node)
+            got = []
+            node.create_subscription(BodyKeypoints, "body_keypoints", got.append, 10)
+            pub = node.create_publisher(Image, "camera/color/image_raw", qos_profile_sensor_data)
+            deadline = time.monotonic() + 90
+            stamp = 1_700_000_000_123_456_789
+            while not got and time.monotonic() < deadline:
+                if pub.get_subscription_count() > 0:
+                    pub.publish(_image_msg(Image, stamp))
+                ex.spin_once(timeout_sec=0.5)
+            assert got, "no body_keypoints within 90 s"
+            msg = got[0]
+            assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == divmod(stamp, 1_000_000_000)
+            assert msg.header.frame_id == "camera_color_optical_frame"
+            assert (msg.image_width, msg.image_height) == (640, 600)
+            kp = {k.name: k for k in msg.keypoints}
+            assert tuple(k.name for k in msg.keypoints) == KEYPOINT_NAMES
+            for side, u in (("left_shoulder", 455 + 64), ("right_shoulder", 95 + 64)):
+                assert kp[side].confidence > 0.9 and abs(kp[side].u - u) < 45 and abs(kp[side].v - 426) < 45
+        finally:
+            rclpy.shutdown(context=ctx)
+    assert proc.returncode == 0, proc.output()

@@ -15,7 +15,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from test_leg_tracker_node import RosClient, start_node, stop_process  # same folder: shared node helpers
+from fixtures.processes import node_process  # tests/fixtures: the tests' child processes
+from test_leg_tracker_node import RosClient  # same folder: the in-process rclpy client
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(240)]
 
@@ -69,13 +70,11 @@ def test_params_file_starts_its_node(name, ros_env):
             assert res.returncode == 2 and INSTALL_HINT in res.stderr and "parameter" not in res.stderr, res.stderr
             pytest.skip(f"MediaPipe is not installed: pose_detector accepted config/{name} and stopped with the "
                         f"install hint ({INSTALL_HINT})")
-    proc = start_node(ros_env, module, "--params-file", str(CONFIG / name))
-    try:
+    with node_process(ros_env, "--ros-args", "--params-file", str(CONFIG / name), module=module) as proc:
         with RosClient("test_config_client") as c:
             c.spin_until(lambda: c.publishes(node, topic), UP_S, f"{node} publishing {topic}", proc)
             assert proc.poll() is None
-    finally:
-        log = stop_process(proc)
+    log = proc.output()
     assert proc.returncode == 0, log
     assert "Traceback" not in log and "cannot start" not in log, log
 
@@ -90,15 +89,13 @@ def test_graph_starts_all_its_nodes_through_the_launcher(ros_env, graph_file):
     assert set(names) <= set(NODES) and names
     if "pose_detector" in names and not mediapipe_available():
         pytest.skip(f"MediaPipe is not installed: the pose_detector of config/{graph_file} cannot start")
-    proc = subprocess.Popen([sys.executable, "-m", "gaitstab_ros.cli", "launch", str(CONFIG / graph_file)],
-                            env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
+    with node_process(ros_env, "launch", str(CONFIG / graph_file), module="gaitstab_ros.cli",
+                      stop_timeout=20) as proc:
         with RosClient("test_graph_client") as c:
             for name in names:
                 c.spin_until(lambda: c.publishes(name, NODES[name][1]), UP_S, f"{name} publishing", proc)
             assert proc.poll() is None
-    finally:
-        log = stop_process(proc, timeout=20)
+    log = proc.output()
     assert proc.returncode == 0, log
     assert "Traceback" not in log and "cannot start" not in log, log
 

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from gaitstab_ros.bag import BagWriter, typestore
-from test_replay import _start_node, _stop  # same folder: the replay tests' fixture node
+from test_replay import _start_node  # same folder: the replay tests' fixture node
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(240)]
 
@@ -172,14 +172,11 @@ def test_replay_reports_a_graph_subscribing_another_type_within_10_s(ros_env, tm
     contract = tmp_path / "c.yaml"
     contract.write_text((FIXTURES / "replay_scan.yaml").read_text().replace(
         "- topic: /scan", "- topic: /scan\n      type: std_msgs/msg/String"))
-    node = _start_node(ros_env)  # the fixture node: subscribes /scan as sensor_msgs/LaserScan
-    try:
+    with _start_node(ros_env):  # the fixture node: subscribes /scan as sensor_msgs/LaserScan
         _wait_for_subscriber("/scan")
         t0 = time.monotonic()
         res = replay(ros_env, string_bag(tmp_path / "s"), "--out", tmp_path / "out", contract=contract)
         elapsed = time.monotonic() - t0
-    finally:
-        _stop(node)
     line = one_line_error(res, "gaitstab replay: error: ")
     assert "topic /scan: the bag has std_msgs/msg/String, the graph subscribes sensor_msgs/msg/LaserScan" in line
     assert "no subscriber" not in line

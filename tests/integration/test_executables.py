@@ -16,7 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from test_leg_tracker_node import RosClient, stop_process  # same folder: shared node helpers
+from fixtures.processes import node_process  # tests/fixtures: the tests' child processes
+from test_leg_tracker_node import RosClient  # same folder: the in-process rclpy client
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(240)]
 
@@ -52,15 +53,12 @@ def _executable(env: dict[str, str], name: str) -> Path:
 
 def test_leg_tracker_executable_starts_publishes_and_stops(sourced_ros):
     exe = _executable(sourced_ros, "leg_tracker")
-    proc = subprocess.Popen([str(exe), "--ros-args", "--params-file", str(ROOT / "config" / "leg_tracker.yaml")],
-                            env=sourced_ros, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
+    with node_process(sourced_ros, exe, "--ros-args", "--params-file", ROOT / "config" / "leg_tracker.yaml") as proc:
         with RosClient("test_executables_client") as c:
             c.spin_until(lambda: c.publishes("leg_tracker", "/gait_state"), UP_S, "leg_tracker publishing", proc)
             c.spin_until(lambda: c.publishes("leg_tracker", "/diagnostics"), UP_S, "leg_tracker diagnostics", proc)
             assert proc.poll() is None
-    finally:
-        log = stop_process(proc)
+    log = proc.output()
     assert proc.returncode == 0, log
     assert "Traceback" not in log and "sourced ROS 2 rclpy" not in log, log
     assert "RMW_IMPLEMENTATION=rmw_cyclonedds_cpp is not installed" in log

@@ -22,7 +22,7 @@ LEGS_STALE = 2
 @pytest.fixture(scope="module")
 def short_walk(tmp_path_factory) -> Path:
     """20 s of the sample subject, with scans 300..340 replaced by all-NaN ranges (a sensor fault)."""
-    from gaitstab_nodes.cdr import from_cdr, to_cdr
+    from gaitstab_ros.rostools.cdr import from_cdr, to_cdr
     from gaitstab_ros.sim.dataset import sample_subject
     from gaitstab_ros.sim.session import simulate_session
 
@@ -61,7 +61,7 @@ def test_kill_nan_burst_and_wrong_type(ros_env, short_walk, tmp_path):
     from rclpy.context import Context
     from std_msgs.msg import String
 
-    from gaitstab_nodes.replay import Replayer
+    from gaitstab_ros.rostools.replay import Replayer
     from gaitstab_ros.launch import Supervisor
 
     logs = []

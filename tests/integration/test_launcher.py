@@ -9,9 +9,7 @@ from __future__ import annotations
 import os
 import re
 import signal
-import subprocess
 import sys
-import threading
 import time
 import uuid
 from dataclasses import replace
@@ -20,6 +18,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from fixtures import processes  # tests/fixtures: the tests' child processes
 from gaitstab_ros.launch import LAUNCHER, Backoff, Supervisor, describe_exit, load_graph
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
@@ -29,56 +28,12 @@ WAIT_S = 30.0  # generous: node start-up on a loaded 2-core machine; a pass is m
 
 
 # ----------------------------------------------------------------------------- helpers
-class Lines:
-    """Collects log lines (from a stream or as the Supervisor's ``log``) with their arrival times."""
-
-    def __init__(self):
-        self._items: list[tuple[float, str]] = []
-        self._cond = threading.Condition()
-
-    def __call__(self, line: str) -> None:
-        with self._cond:
-            self._items.append((time.monotonic(), line))
-            self._cond.notify_all()
-
-    def feed(self, stream) -> threading.Thread:
-        def pump():
-            for line in stream:
-                self(line.rstrip("\n"))
-        thread = threading.Thread(target=pump, daemon=True)
-        thread.start()
-        return thread
-
-    def __len__(self) -> int:
-        with self._cond:
-            return len(self._items)
-
-    def lines(self) -> list[str]:
-        with self._cond:
-            return [line for _, line in self._items]
-
-    def times(self, pattern: str) -> list[float]:
-        with self._cond:
-            return [t for t, line in self._items if re.search(pattern, line)]
-
-    def text(self) -> str:
-        return "\n".join(self.lines())
+class Lines(processes.Lines):
+    """Log lines (of ``gaitstab launch``'s output, or as the Supervisor's ``log``) with their arrival times; waits
+    ``WAIT_S`` unless told; the nodes the launcher says it started."""
 
     def wait_for(self, pattern: str, timeout: float = WAIT_S, after: int = 0) -> tuple[int, re.Match]:
-        """The first line at index >= ``after`` matching ``pattern``: (index, match)."""
-        regex = re.compile(pattern)
-        deadline = time.monotonic() + timeout
-        with self._cond:
-            while True:
-                for i in range(after, len(self._items)):
-                    match = regex.search(self._items[i][1])
-                    if match:
-                        return i, match
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    tail = "\n".join(line for _, line in self._items[-40:])
-                    raise AssertionError(f"no line matching {pattern!r} within {timeout} s; log:\n{tail}")
-                self._cond.wait(min(left, 0.5))
+        return super().wait_for(pattern, timeout, after)
 
     def started(self) -> dict[str, list[int]]:
         """Node name -> pids it was started with, in order."""
@@ -120,24 +75,22 @@ def kill_leftovers(pids) -> None:
 
 
 @pytest.fixture
-def launch(ros_env):
-    """Start ``gaitstab launch GRAPH`` as a subprocess on the test's ROS domain: (process, Lines)."""
-    started: list[tuple[subprocess.Popen, Lines]] = []
+def launch(ros_env, tmp_path):
+    """Start ``gaitstab launch GRAPH`` as a subprocess on the test's ROS domain: (process, Lines); stopped at
+    teardown if still running (fixtures.processes), with any node it leaves killed."""
+    started: list[tuple[processes.NodeProcess, Lines]] = []
 
     def _launch(graph: Path, *extra: str):
         cmd = [str(GAITSTAB)] if GAITSTAB.exists() else [sys.executable, "-m", "gaitstab_ros.cli"]
-        proc = subprocess.Popen(cmd + ["launch", str(graph), *extra], env=ros_env, text=True,
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
         lines = Lines()
-        lines.feed(proc.stdout)
+        proc = processes.node_process(ros_env, *cmd, "launch", graph, *extra, lines=lines,
+                                      log=tmp_path / f"launch_{len(started)}.log")
         started.append((proc, lines))
         return proc, lines
 
     yield _launch
     for proc, lines in started:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(10)
+        proc.stop()
         kill_leftovers(p for pids in lines.started().values() for p in pids)
 
 

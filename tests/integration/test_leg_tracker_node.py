@@ -5,8 +5,8 @@ started node give byte-identical outputs (seeded random numbers). A misspelt par
 message and a non-zero exit code. Its /diagnostics report wrong frames, invalid scans and legs seen only outside
 the region of interest as WARN, with counts, and count the scans a flood drops and the scans that come late.
 
-The helpers for node processes and an in-process rclpy client (``start_node``, ``stop_process``,
-``RosClient``) are used by test_configs_start.py too.
+The in-process rclpy client (``RosClient``) is used by the other node tests too; node processes are started and
+stopped by tests/fixtures/processes.py (``node_process``).
 """
 
 import json
@@ -19,13 +19,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fixtures.processes import NodeProcess, node_process  # tests/fixtures: the tests' child processes
 from gaitstab_ros.bag import BagReader, BagWriter, typestore
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(240)]
 
 ROOT = Path(__file__).resolve().parents[2]
 GAITSTAB = [sys.executable, "-m", "gaitstab_ros.cli"]
-NODE = [sys.executable, "-m", "gaitstab_nodes.leg_tracker_node", "--ros-args"]
+LEG_TRACKER = "gaitstab_nodes.leg_tracker_node"
+NODE = [sys.executable, "-m", LEG_TRACKER, "--ros-args"]
 PARAMS = ROOT / "config" / "leg_tracker.yaml"
 BAD_EVERY = 40  # every 40th scan is damaged (truncated ranges)
 
@@ -59,27 +61,9 @@ def scan_bag(tmp_path_factory) -> tuple[Path, list[int], set[int]]:
     return path, stamps, bad
 
 
-def start_node(env, module: str, *ros_args: str) -> subprocess.Popen:
-    """``python -m MODULE --ros-args ROS_ARGS`` on the test's environment, stdout and stderr in one pipe."""
-    return subprocess.Popen([sys.executable, "-m", module, "--ros-args", *ros_args], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
-def _start(env, *extra) -> subprocess.Popen:
-    return start_node(env, "gaitstab_nodes.leg_tracker_node", "-p", "use_sim_time:=true", "--params-file",
-                      str(PARAMS), *extra)
-
-
-def stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> str:
-    """SIGINT (a clean exit 0 is expected), SIGKILL after ``timeout`` s; returns the process's output."""
-    if proc.poll() is None:
-        proc.send_signal(2)
-        try:
-            proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    return proc.stdout.read() if proc.stdout else ""
+def _start(env, *extra) -> NodeProcess:
+    return node_process(env, "--ros-args", "-p", "use_sim_time:=true", "--params-file", str(PARAMS), *extra,
+                        module=LEG_TRACKER)
 
 
 class RosClient:
@@ -106,7 +90,7 @@ class RosClient:
         self.node.destroy_node()
         self._rclpy.shutdown(context=self.ctx)
 
-    def spin_until(self, predicate, timeout: float, what: str, proc: subprocess.Popen | None = None):
+    def spin_until(self, predicate, timeout: float, what: str, proc: NodeProcess | None = None):
         """Spin until ``predicate()`` is truthy (returns it); fails after ``timeout`` s, or at once if ``proc``
         exits meanwhile (with its output)."""
         deadline = time.monotonic() + timeout
@@ -116,7 +100,7 @@ class RosClient:
                 return value
             if proc is not None and proc.poll() is not None:
                 raise AssertionError(f"waiting for {what}: the process exited with code {proc.returncode}:\n"
-                                     f"{proc.stdout.read() if proc.stdout else ''}")
+                                     f"{proc.output()}")
             if time.monotonic() > deadline:
                 raise AssertionError(f"timed out after {timeout} s waiting for {what}")
             self.executor.spin_once(timeout_sec=0.05)
@@ -154,11 +138,9 @@ def test_one_gait_state_per_scan_reproducibly(ros_env, scan_bag, tmp_path):
     bag, stamps, bad = scan_bag
     runs = []
     for k in range(2):  # a fresh node each time: same seed, same outputs
-        node = _start(ros_env)
-        try:
+        with _start(ros_env) as node:
             res = _replay(ros_env, bag, tmp_path / f"out{k}", tmp_path / f"s{k}.json")
-        finally:
-            log = stop_process(node)
+        log = node.output()
         assert res.returncode == 0, res.stdout + res.stderr + log
         assert node.returncode == 0, log
         assert "Traceback" not in log
@@ -203,7 +185,7 @@ LEGS_BEHIND_ROI = np.array([[-2.2, 0.1], [-2.25, -0.12]])  # 2 m from the laser,
 
 def _scan_msg(LaserScan, centres, stamp: float, frame_id: str = "laser", ranges=None, scan_time: float = 0.0):
     """A sensor_msgs/LaserScan of leg circles seen by the shipped config's laser (x -0.25, facing backwards)."""
-    from gaitstab_ros.legs.synthetic import raycast_circles
+    from gaitstab_ros.lab.legs.synthetic import raycast_circles
 
     s = raycast_circles(centres, 0.05, stamp=stamp, laser_xy=(-0.25, 0.0), laser_yaw=math.pi)
     msg = LaserScan(angle_min=s.angle_min, angle_max=s.angle_max, angle_increment=s.angle_increment,
@@ -214,7 +196,7 @@ def _scan_msg(LaserScan, centres, stamp: float, frame_id: str = "laser", ranges=
     return msg
 
 
-def _scans_and_diagnostics(c: RosClient, proc: subprocess.Popen, statuses: list):
+def _scans_and_diagnostics(c: RosClient, proc: NodeProcess, statuses: list):
     """A scan publisher, and the leg tracker's statuses kept in ``statuses`` as (arrival time, DiagnosticStatus),
     once the node subscribes and has reported; returns (publisher, the latest status's key-values as a function)."""
     from diagnostic_msgs.msg import DiagnosticArray
@@ -234,10 +216,9 @@ def test_diagnostics_warn_with_counts_on_wrong_frames_invalid_scans_and_legs_out
     from diagnostic_msgs.msg import DiagnosticStatus
     from sensor_msgs.msg import LaserScan
 
-    proc = start_node(ros_env, "gaitstab_nodes.leg_tracker_node", "--params-file", str(PARAMS),
-                      "-p", "diagnostics_period:=0.25", "-p", "roi_warn_after:=1.0")
     statuses = []  # (arrival time, DiagnosticStatus) of the leg tracker's status
-    try:
+    with node_process(ros_env, "--ros-args", "--params-file", str(PARAMS), "-p", "diagnostics_period:=0.25",
+                      "-p", "roi_warn_after:=1.0", module=LEG_TRACKER) as proc:
         with RosClient("test_leg_diagnostics") as c:
             pub, values = _scans_and_diagnostics(c, proc, statuses)
             t, sent = time.time() + 2.0, 0  # stamps on the node clock (never late here), 50 ms apart
@@ -263,8 +244,7 @@ def test_diagnostics_warn_with_counts_on_wrong_frames_invalid_scans_and_legs_out
                 assert time.monotonic() < deadline, "no WARN for legs outside the ROI within 30 s"
                 send(LEGS_BEHIND_ROI, 4)  # legs only behind the ROI, at 20 Hz
             v = values()
-    finally:
-        log = stop_process(proc)
+    log = proc.output()
     assert proc.returncode == 0, log
     assert "Traceback" not in log
     assert all(s.hardware_id == "gaitstab" and s.level != DiagnosticStatus.ERROR for _, s in statuses)
@@ -289,10 +269,9 @@ def test_diagnostics_count_the_scans_a_flood_drops_and_the_scans_that_come_late(
     from diagnostic_msgs.msg import DiagnosticStatus
     from sensor_msgs.msg import LaserScan
 
-    proc = start_node(ros_env, "gaitstab_nodes.leg_tracker_node", "--params-file", str(PARAMS),
-                      "-p", "diagnostics_period:=0.25")
     statuses = []
-    try:
+    with node_process(ros_env, "--ros-args", "--params-file", str(PARAMS), "-p", "diagnostics_period:=0.25",
+                      module=LEG_TRACKER) as proc:
         with RosClient("test_leg_overload") as c:
             pub, values = _scans_and_diagnostics(c, proc, statuses)
 
@@ -336,8 +315,7 @@ def test_diagnostics_count_the_scans_a_flood_drops_and_the_scans_that_come_late(
             c.spin_until(lambda: any(s.level == DiagnosticStatus.WARN and "scans late" in s.message
                                      for at, s in statuses if at > t_late), 10, "the late WARN", proc)
             w = values()
-    finally:
-        log = stop_process(proc)
+    log = proc.output()
     assert proc.returncode == 0, log
     assert "Traceback" not in log
     received, dropped = int(v["scans received"]), int(v["scans dropped"])

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fixtures.processes import NodeProcess, node_process  # tests/fixtures: the tests' child processes
 from gaitstab_ros.bag import BagReader, BagWriter, typestore
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(180)]
@@ -69,21 +70,12 @@ def odd_stamp_bag(tmp_path_factory) -> tuple[Path, list[int]]:
     return path, stamps
 
 
-def _start_node(env, *params) -> subprocess.Popen:
+def _start_node(env, *params) -> NodeProcess:
+    """The scan_to_gait fixture node (tests/fixtures) with parameters ``params`` ("name:=value")."""
     cmd = [sys.executable, str(FIXTURES / "scan_to_gait_node.py"), "--ros-args", "-p", "use_sim_time:=true"]
     for p in params:
         cmd += ["-p", p]
-    return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.send_signal(2)
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+    return node_process(env, *cmd)
 
 
 def _replay(env, bag, out, summary, *extra, timeout=120) -> subprocess.CompletedProcess:
@@ -104,8 +96,7 @@ def _header_stamps(bag: Path, topic: str) -> list[int]:
 
 
 def test_lockstep_twice_gives_identical_outputs(ros_env, scan_bag, tmp_path):
-    node = _start_node(ros_env)
-    try:
+    with _start_node(ros_env):
         runs = []
         for k in range(2):
             res = _replay(ros_env, scan_bag, tmp_path / f"out{k}", tmp_path / f"s{k}.json")
@@ -117,8 +108,6 @@ def test_lockstep_twice_gives_identical_outputs(ros_env, scan_bag, tmp_path):
             assert summary["timeouts"] == 0
             assert summary["latency"]["/gait_state"]["n"] == N_SCANS
             assert "latency p50" in res.stdout
-    finally:
-        _stop(node)
     assert runs[0] == runs[1]
     assert len(runs[0]) == N_SCANS
     # one output per scan, stamped with the scan's stamp, in order
@@ -128,13 +117,10 @@ def test_lockstep_twice_gives_identical_outputs(ros_env, scan_bag, tmp_path):
 
 
 def test_lockstep_timeout_is_reported_not_hung(ros_env, scan_bag, tmp_path):
-    node = _start_node(ros_env, "drop_every:=10")
-    try:
+    with _start_node(ros_env, "drop_every:=10"):
         t0 = time.monotonic()
         res = _replay(ros_env, scan_bag, tmp_path / "out", tmp_path / "s.json")
         elapsed = time.monotonic() - t0
-    finally:
-        _stop(node)
     assert res.returncode == 1, res.stdout + res.stderr  # timeouts make the run fail unless allowed
     summary = json.loads((tmp_path / "s.json").read_text())
     assert summary["timeouts"] == N_SCANS // 10
@@ -178,11 +164,8 @@ def test_replay_starts_the_graph_itself(ros_env, scan_bag, tmp_path):
 # -- lockstep that never lies (issue 16, item 2) ---------------------------------------------------------------
 def _replay_through_node(env, bag, tmp_path, *params) -> tuple[subprocess.CompletedProcess, dict]:
     """A lockstep replay of ``bag`` through a fresh fixture node: the run and its summary."""
-    node = _start_node(env, *params)
-    try:
+    with _start_node(env, *params):
         res = _replay(env, bag, tmp_path / "out", tmp_path / "s.json")
-    finally:
-        _stop(node)
     assert (tmp_path / "s.json").exists(), res.stdout + res.stderr
     return res, json.loads((tmp_path / "s.json").read_text())
 
@@ -224,8 +207,8 @@ def short_walk(tmp_path_factory) -> Path:
     return path
 
 
-def _hogs(n: int) -> list[subprocess.Popen]:
-    return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+def _hogs(n: int) -> list[NodeProcess]:
+    return [node_process(os.environ, sys.executable, "-c", "while True: pass", name=f"cpu_hog_{k}") for k in range(n)]
 
 
 @pytest.mark.slow
@@ -245,8 +228,7 @@ def test_cpu_hogs_slow_the_replay_but_change_nothing(ros_env, short_walk, tmp_pa
                                  env=ros_env, capture_output=True, text=True, timeout=420)
         finally:
             for h in hogs:
-                h.kill()
-                h.wait()
+                h.stop()
         assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-4000:]
         summary = json.loads((tmp_path / f"s{k}.json").read_text())
         assert summary["timeouts"] == 0 and summary["inputs_without_outputs"] == 0, summary

@@ -7,14 +7,14 @@ import json
 import re
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
 import pytest
 
 from conftest import ros_env as make_ros_env
-from test_replay import FIXTURES, GAITSTAB, ROOT, _stop, write_scan_bag
+from fixtures.processes import NodeProcess, node_process  # tests/fixtures: the tests' child processes
+from test_replay import FIXTURES, GAITSTAB, ROOT, _start_node, write_scan_bag
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(180)]
 
@@ -32,56 +32,11 @@ def long_scan_bag(tmp_path_factory) -> Path:
     return path
 
 
-class Proc:
-    """A child process whose merged output is collected by a thread; ``wait_for`` a line with a timeout."""
-
-    def __init__(self, cmd, env):
-        self.proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        self.lines: list[str] = []
-        self._cond = threading.Condition()
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self) -> None:
-        for line in self.proc.stdout:
-            with self._cond:
-                self.lines.append(line.rstrip("\n"))
-                self._cond.notify_all()
-        with self._cond:
-            self._cond.notify_all()
-
-    @property
-    def text(self) -> str:
-        with self._cond:
-            return "\n".join(self.lines)
-
-    def wait_for(self, pattern: str, timeout: float) -> str:
-        rx = re.compile(pattern)
-        deadline = time.monotonic() + timeout
-        with self._cond:
-            while True:
-                hit = next((line for line in self.lines if rx.search(line)), None)
-                if hit is not None:
-                    return hit
-                left = deadline - time.monotonic()
-                if left <= 0 or (self.proc.poll() is not None and not self._reader.is_alive()):
-                    raise AssertionError(f"no line matching {pattern!r} within {timeout:.0f} s:\n{self.text[-3000:]}")
-                self._cond.wait(min(left, 0.5))
-
-    def wait(self, timeout: float) -> int:
-        rc = self.proc.wait(timeout=timeout)
-        self._reader.join(timeout=5)
-        return rc
-
-    def stop(self) -> None:
-        _stop(self.proc)
-
-
-def _intruder(env, *args, name: str | None = None) -> Proc:
+def _intruder(env, *args, name: str | None = None) -> NodeProcess:
     cmd = [sys.executable, str(FIXTURES / "intruder_node.py"), *args]
     if name is not None:
         cmd += ["--ros-args", "-r", f"__node:={name}"]
-    return Proc(cmd, env)
+    return node_process(env, *cmd)
 
 
 def _replay(env, bag, tmp_path, *extra, timeout=150) -> subprocess.CompletedProcess:
@@ -99,7 +54,7 @@ def _error_line(res: subprocess.CompletedProcess) -> str:
 
 # -- the rule, without DDS -----------------------------------------------------------------------------------
 def test_publisher_guard_owned_graph():
-    from gaitstab_nodes.replay import Endpoint, PublisherGuard
+    from gaitstab_ros.rostools.replay import Endpoint, PublisherGuard
 
     g = PublisherGuard(["/leg_tracker", "/com_estimator"], "/gaitstab_replay", "7")
     own, other = Endpoint("/leg_tracker", "aa"), Endpoint("/leg_tracker", "bb")
@@ -141,7 +96,7 @@ def test_publisher_guard_owned_graph():
 
 
 def test_publisher_guard_accepts_a_respawned_node_of_the_graph():
-    from gaitstab_nodes.replay import Endpoint, PublisherGuard
+    from gaitstab_ros.rostools.replay import Endpoint, PublisherGuard
 
     old, new, newer = (Endpoint("/leg_tracker", gid) for gid in ("aa", "bb", "cc"))
     g = PublisherGuard(["/leg_tracker"], "/gaitstab_replay")
@@ -157,7 +112,7 @@ def test_publisher_guard_accepts_a_respawned_node_of_the_graph():
 
 
 def test_publisher_guard_attach_mode_warns_once():
-    from gaitstab_nodes.replay import Endpoint, PublisherGuard
+    from gaitstab_ros.rostools.replay import Endpoint, PublisherGuard
 
     g = PublisherGuard(None, "/gaitstab_replay")
     node = Endpoint("/leg_tracker", "aa")
@@ -176,16 +131,13 @@ def test_a_foreign_publisher_of_an_output_is_an_error(ros_env, long_scan_bag, tm
     takes ROS_DOMAIN_ID from the environment): exit non-zero, one line naming the topic, the node and the
     GID, and nothing recorded. Mid-replay: it appears once it has heard 5 scans."""
     bag = long_scan_bag
-    intruder = _intruder(ros_env, "--after-scans", str(after_scans), "--echo")
-    try:
+    with _intruder(ros_env, "--after-scans", str(after_scans), "--echo") as intruder:
         intruder.wait_for("^ready", 60)
         if after_scans == 0:
             intruder.wait_for("publishing on /gait_state", 10)
         res = _replay(ros_env, bag, tmp_path, "--graph", str(FIXTURES / "graph_scan.yaml"))
         if after_scans:
             intruder.wait_for("publishing on /gait_state", 10)  # it did appear during the replay
-    finally:
-        intruder.stop()
     assert res.returncode != 0, res.stdout[-3000:] + res.stderr[-3000:]
     line = _error_line(res)
     assert "topic /gait_state" in line and "node /intruder" in line and re.search(r"GID [0-9a-f.]{47}", line), line
@@ -198,12 +150,9 @@ def test_a_replay_whose_graph_died_fails_while_another_graph_answers(ros_env, lo
     """The replay's leg_tracker crashes on its 30th scan; an impostor with the same node name (another job's
     graph in the same domain) answers every scan from the 10th (30th) on, with the scans' stamps. The replay
     must fail, with one line, rather than count the impostor's gait_state."""
-    impostor = _intruder(ros_env, "--after-scans", str(after_scans), "--echo", name="leg_tracker")
-    try:
+    with _intruder(ros_env, "--after-scans", str(after_scans), "--echo", name="leg_tracker") as impostor:
         impostor.wait_for("^ready", 60)
         res = _replay(ros_env, long_scan_bag, tmp_path, "--graph", str(FIXTURES / "graph_scan_dies.yaml"))
-    finally:
-        impostor.stop()
     assert res.returncode != 0, res.stdout[-3000:] + res.stderr[-3000:]
     line = _error_line(res)
     assert ("node 'leg_tracker' exited with code 3" in line
@@ -246,15 +195,9 @@ def test_a_respawned_node_of_the_graph_is_the_graph(ros_env, tmp_path):
 def test_attach_mode_warns_once_per_topic(ros_env, long_scan_bag, tmp_path):
     """Without --graph the replay cannot know the graph: a recorded topic with publishers of two nodes is
     warned about, once, and the replay goes on (the other node's messages are recorded and counted)."""
-    node = Proc([sys.executable, str(FIXTURES / "scan_to_gait_node.py"), "--ros-args", "-p", "use_sim_time:=true"],
-                ros_env)
-    intruder = _intruder(ros_env)  # one GaitState every 0.1 s, stamped with its own clock
-    try:
+    with _start_node(ros_env), _intruder(ros_env) as intruder:  # one GaitState every 0.1 s, on its own clock
         intruder.wait_for("publishing on /gait_state", 60)
         res = _replay(ros_env, long_scan_bag, tmp_path)
-    finally:
-        intruder.stop()
-        node.stop()
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     warnings = [line for line in res.stderr.splitlines() if line.startswith("warning: recorded topic /gait_state")]
     assert len(warnings) == 1, res.stderr
@@ -279,7 +222,7 @@ def test_two_demos_on_one_host_do_not_mix(tmp_path):
     demos = []
     try:
         for k in range(2):
-            demos.append(Proc(GAITSTAB + ["demo", "--bag", str(bag), "--out", str(tmp_path / f"demo{k}")], env))
+            demos.append(node_process(env, *GAITSTAB, "demo", "--bag", bag, "--out", tmp_path / f"demo{k}"))
             if k == 0:
                 demos[0].wait_for(r"^replay progress: ", 400)  # the first one is mid-replay
         codes = [d.wait(timeout=700) for d in demos]
@@ -287,8 +230,8 @@ def test_two_demos_on_one_host_do_not_mix(tmp_path):
         for d in demos:
             d.stop()
     for d, rc in zip(demos, codes):
-        assert rc == 0, d.text[-4000:]
-    domains = [int(re.search(r"^DDS domain (\d+) \(free on this host\)", d.text, re.M).group(1)) for d in demos]
+        assert rc == 0, d.output()[-4000:]
+    domains = [int(re.search(r"^DDS domain (\d+) \(free on this host\)", d.output(), re.M).group(1)) for d in demos]
     assert domains[0] != domains[1]
     expected = regression.load(ROOT / "tests" / "regression" / "expected" / "sample_walk.npz")
     for k in range(2):

@@ -3,12 +3,14 @@
 import subprocess
 import sys
 import time
+from contextlib import closing
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
+from fixtures.processes import NodeProcess, node_process  # tests/fixtures: the tests' child processes
 from gaitstab_ros.stability.artifact import save_bundle
 from gaitstab_ros.stability.features import N_FEATURES, Standardizer
 from gaitstab_ros.stability.model import ModelConfig, build_model
@@ -103,30 +105,18 @@ class Harness:
         self.rclpy.shutdown(context=self.ctx)
 
 
-def _start(env, model, *params):
-    cmd = [sys.executable, "-m", "gaitstab_nodes.stability_node", "--ros-args", "-p", f"model_file:={model}",
-           "-p", "warmup_frames:=5"]
+def _start(env, model, *params) -> NodeProcess:
+    cmd = ["--ros-args", "-p", f"model_file:={model}", "-p", "warmup_frames:=5"]
     for p in params:
         cmd += ["-p", p]
-    return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
-def _stop(proc):
-    if proc.poll() is None:
-        proc.send_signal(2)
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+    return node_process(env, *cmd, module="gaitstab_nodes.stability_node")
 
 
 @pytest.mark.parametrize("p_fall, expected", [(0.9, 1), (0.1, 0)], ids=["fall_risk", "safe"])
 def test_warmup_then_decision_then_unknown_when_com_stops(ros_env, tmp_path, p_fall, expected):
     from gaitstab_msgs.msg import FallRisk
 
-    node = _start(ros_env, _forced_bundle(tmp_path, p_fall))
-    h = Harness()
-    try:
+    with _start(ros_env, _forced_bundle(tmp_path, p_fall)), closing(Harness()) as h:
         assert h.spin_until(h.connected, 30), "node did not come up"
         # prime the link with gait-only frames until a decision comes back: DDS matching is asymmetric,
         # so the first samples after "connected" may still be in flight. They leave the window empty.
@@ -167,9 +157,6 @@ def test_warmup_then_decision_then_unknown_when_com_stops(ros_env, tmp_path, p_f
         n1 = len(h.received)
         assert h.spin_until(lambda: any(m.reasons & FallRisk.REASON_LEGS_STALE for m in h.received[n1:]), 5)
         assert time.monotonic() - t_stop < 10
-    finally:
-        h.close()
-        _stop(node)
 
 
 def test_restart_clock_ahead_camera_gap_and_heartbeat_cadence(ros_env, tmp_path):
@@ -178,9 +165,7 @@ def test_restart_clock_ahead_camera_gap_and_heartbeat_cadence(ros_env, tmp_path)
     SAFE; when the inputs stop the heartbeat comes every heartbeat_period, inside the 0.2 s deadline."""
     from gaitstab_msgs.msg import FallRisk
 
-    node = _start(ros_env, _forced_bundle(tmp_path, 0.1))
-    h = Harness()
-    try:
+    with _start(ros_env, _forced_bundle(tmp_path, 0.1)), closing(Harness()) as h:
         assert h.spin_until(h.connected, 30), "node did not come up"
         assert h.spin_until(lambda: (h.send(with_com=False) and False) or h.received, 15)
         h.spin_until(lambda: False, 0.3)
@@ -209,9 +194,6 @@ def test_restart_clock_ahead_camera_gap_and_heartbeat_cadence(ros_env, tmp_path)
         assert all(m.state == FallRisk.UNKNOWN for m in h.received[n0:])
         gaps = np.diff([t_stop] + beats)
         assert np.median(gaps) < 0.14 and np.mean(gaps <= 0.2) >= 0.9, gaps
-    finally:
-        h.close()
-        _stop(node)
 
 
 def test_corrupt_model_fails_at_start(ros_env, tmp_path):
@@ -250,11 +232,8 @@ def test_running_node_has_no_torch_loaded(ros_env):
     from gaitstab_msgs.msg import FallRisk
     from gaitstab_ros.paths import config_dir
 
-    node = subprocess.Popen([sys.executable, "-m", "gaitstab_nodes.stability_node", "--ros-args", "--params-file",
-                             str(config_dir() / "stability_predictor.yaml")], env=ros_env, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    h = Harness()
-    try:
+    with node_process(ros_env, "--ros-args", "--params-file", config_dir() / "stability_predictor.yaml",
+                      module="gaitstab_nodes.stability_node") as node, closing(Harness()) as h:
         assert h.spin_until(h.connected, 30), "node did not come up"
         # past the configured warm-up (40 frames): decisions from the model itself
         deadline = time.monotonic() + 30
@@ -266,6 +245,3 @@ def test_running_node_has_no_torch_loaded(ros_env):
         torch_files = sorted(f for f in _mapped_files(node.pid) if "torch" in Path(f).name or "/torch/" in f)
         assert not torch_files, torch_files
         assert _rss_mib(node.pid) * 1.048576 <= 120, f"{_rss_mib(node.pid):.1f} MiB resident"
-    finally:
-        h.close()
-        _stop(node)

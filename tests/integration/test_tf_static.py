@@ -19,7 +19,8 @@ import time
 import numpy as np
 import pytest
 
-from test_leg_tracker_node import PARAMS, RosClient, start_node, stop_process  # same folder: shared node helpers
+from fixtures.processes import node_process  # tests/fixtures: the tests' child processes
+from test_leg_tracker_node import LEG_TRACKER, PARAMS, RosClient  # same folder: the in-process rclpy client
 
 from gaitstab_ros.extrinsics import quaternion_rpy
 
@@ -64,7 +65,7 @@ def _diagnostics(c: RosClient, name: str, statuses: list):
 
 
 def _scan(LaserScan, stamp: float):
-    from gaitstab_ros.legs.synthetic import raycast_circles
+    from gaitstab_ros.lab.legs.synthetic import raycast_circles
 
     s = raycast_circles(LEGS, 0.05, stamp=stamp, laser_xy=LASER_TRUE[:2], laser_yaw=LASER_TRUE[2])
     msg = LaserScan(angle_min=s.angle_min, angle_max=s.angle_max, angle_increment=s.angle_increment,
@@ -96,9 +97,8 @@ def test_leg_tracker_takes_the_laser_pose_from_latched_tf_static(ros_env):
         values = _diagnostics(c, "leg_tracker: scans and tracks", statuses)
         c.node.create_subscription(GaitState, "gait_state", states.append, STATE_QOS)
         pub = c.node.create_publisher(LaserScan, "scan", qos_profile_sensor_data)
-        proc = start_node(ros_env, "gaitstab_nodes.leg_tracker_node", "--params-file", str(PARAMS),
-                          "-p", "extrinsics_from_tf_static:=true", "-p", "diagnostics_period:=0.25")
-        try:
+        with node_process(ros_env, "--ros-args", "--params-file", str(PARAMS), "-p", "extrinsics_from_tf_static:=true",
+                          "-p", "diagnostics_period:=0.25", module=LEG_TRACKER) as proc:
             c.spin_until(lambda: values().get("laser pose source", "").startswith("/tf_static"), UP_S,
                          "the laser pose taken from /tf_static", proc)
             v = values()
@@ -115,8 +115,7 @@ def test_leg_tracker_takes_the_laser_pose_from_latched_tf_static(ros_env):
                 pub.publish(_scan(LaserScan, t0 + 0.05 * k))
                 c.executor.spin_once(timeout_sec=0.02)
             c.spin_until(lambda: len(states) >= 20, 30, "20 gait_states", proc)
-        finally:
-            log = stop_process(proc)
+        log = proc.output()
     assert proc.returncode == 0, log
     assert "Traceback" not in log
     last = states[-1]
@@ -138,10 +137,9 @@ def test_com_estimator_uses_its_parameters_until_tf_static_has_the_camera(ros_en
     statuses = []
     with RosClient("test_tf_static_com") as c:
         values = _diagnostics(c, "com_estimator: inputs", statuses)
-        proc = start_node(ros_env, "gaitstab_nodes.com_estimator_node", "--params-file",
-                          str(PARAMS.parent / "com_estimator.yaml"), "-p", "extrinsics_from_tf_static:=true",
-                          "-p", "diagnostics_period:=0.25")
-        try:
+        with node_process(ros_env, "--ros-args", "--params-file", str(PARAMS.parent / "com_estimator.yaml"),
+                          "-p", "extrinsics_from_tf_static:=true", "-p", "diagnostics_period:=0.25",
+                          module="gaitstab_nodes.com_estimator_node") as proc:
             c.spin_until(lambda: values(), UP_S, "the com_estimator's diagnostics", proc)
             v = values()
             assert v["camera pose source"] == "parameters (waiting for /tf_static)", v
@@ -156,8 +154,7 @@ def test_com_estimator_uses_its_parameters_until_tf_static_has_the_camera(ros_en
             c.spin_until(lambda: values().get("camera pose source", "").startswith("/tf_static"), 30,
                          "the camera pose taken from /tf_static", proc)
             v = values()
-        finally:
-            log = stop_process(proc)
+        log = proc.output()
     assert proc.returncode == 0, log
     assert "Traceback" not in log
     assert v["camera pose source"] == "/tf_static (base_link -> camera_link -> camera_color_optical_frame)", v

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gaitstab_ros.legs.config import LegTrackerConfig
-from gaitstab_ros.legs.realscans import identity_run
+from gaitstab_ros.lab.legs.realscans import identity_run
 
 ROOT = Path(__file__).resolve().parents[2]
 BAG = ROOT.parent / "shared" / "data" / "real" / "leg_tracker_demo_stationary.bag"

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gaitstab_ros.stability import replay_report as rr
+from gaitstab_ros.lab.stability import replay_report as rr
 from gaitstab_ros.stability.alarm import FALL_RISK, REASON_COM_STALE, REASON_WARMING_UP, UNKNOWN
 from gaitstab_ros.stability.config import PARAMS
 

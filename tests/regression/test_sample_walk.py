@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from gaitstab_ros.replay import regression
-from gaitstab_ros.stability import replay_report as rr
+from gaitstab_ros.lab.stability import replay_report as rr
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow, pytest.mark.timeout(600)]
 ROOT = Path(__file__).resolve().parents[2]

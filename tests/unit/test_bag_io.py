@@ -44,7 +44,7 @@ def test_ros1_positive_bag_has_labelled_leg_positions():
 
 @needs_real
 def test_ros1_payload_converts_to_ros2_cdr_that_rclpy_reads():
-    from gaitstab_nodes.cdr import from_cdr
+    from gaitstab_ros.rostools.cdr import from_cdr
 
     with BagReader(DEMO) as bag:
         raw = next(bag.messages(["/scan"]))

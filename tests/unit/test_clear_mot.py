@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from gaitstab_ros.bag import typestore
-from gaitstab_ros.legs.clear_mot import ClearMot, assign_truth_ids, clear_mot, gated_assignment, proximity_scores
-from gaitstab_ros.legs.realscans import TruthError, pair_legs, truth_layout
+from gaitstab_ros.lab.legs.clear_mot import ClearMot, assign_truth_ids, clear_mot, gated_assignment, proximity_scores
+from gaitstab_ros.lab.legs.realscans import TruthError, pair_legs, truth_layout
 
 
 def test_perfect_track_has_mota_one_and_motp_its_offset():

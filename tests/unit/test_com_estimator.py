@@ -5,7 +5,7 @@ going backwards, and depth images that are empty, NaN, the wrong size, or keypoi
 import numpy as np
 import pytest
 
-from gaitstab_ros.com import synthetic as S
+from gaitstab_ros.lab.com import synthetic as S
 from gaitstab_ros.com.config import PARAMS, build_pipeline, defaults, load
 from gaitstab_ros.com.estimator import ComTracker, Outcome, TrackerConfig
 from gaitstab_ros.com.measurement import ComMeasurer, MeasurementConfig
@@ -32,7 +32,7 @@ def _spd(P):
 
 @pytest.fixture(params=["paper", "ctrv"])
 def tracker(request):
-    return ComTracker(UkfConfig(model=request.param, obs_sigma=(0.04, 0.04), position_noise=0.15,
+    return ComTracker(UkfConfig(motion_model=request.param, obs_sigma=(0.04, 0.04), position_noise=0.15,
                                 velocity_damping=1.0), TrackerConfig(prediction_horizon=0.5))
 
 
@@ -229,7 +229,7 @@ def test_pipeline_resets_when_time_goes_backwards():
 def test_shipped_params_file_is_valid_and_complete():
     values = load_params_file(config_dir() / "com_estimator.yaml", "com_estimator", PARAMS)
     assert values == load(config_dir() / "com_estimator.yaml")
-    assert build_pipeline(values).tracker.ukf_cfg.model == values["motion_model"]
+    assert build_pipeline(values).tracker.ukf_cfg.motion_model == values["motion_model"]
 
 
 def test_bad_parameters_are_errors(tmp_path):

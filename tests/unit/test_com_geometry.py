@@ -7,12 +7,12 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from gaitstab_ros.com import synthetic as S
+from gaitstab_ros.lab.com import synthetic as S
 from gaitstab_ros.com.body_model import EllipsoidBodyModel
 from gaitstab_ros.com.depth import DepthLookup, back_project, depth_to_metres, lift_keypoints, project, robust_depth
 from gaitstab_ros.com.keypoints import KEYPOINT_NAMES, MEDIAPIPE_INDEX, TORSO_KEYPOINTS, from_mediapipe
 from gaitstab_ros.com.measurement import ComMeasurer, MeasurementConfig, Rejection
-from gaitstab_ros.com.msgfields import depth_from_msg, intrinsics_from_msg, keypoints_from_msg, rgb_from_msg
+from gaitstab_ros.messages.camera import depth_from_msg, intrinsics_from_msg, keypoints_from_msg, rgb_from_msg
 from gaitstab_ros.com.transforms import CameraExtrinsics, rotation_rpy
 from gaitstab_ros.com.types import CameraIntrinsics, KeypointFrame
 
@@ -82,7 +82,7 @@ def test_robust_depth_skips_holes_and_background():
     d = np.full((20, 20), 3.0, dtype=np.float32)      # background
     d[:, :10] = 0.8                                   # the body on the left half
     d[5:8, 5:8] = np.nan                              # a hole on the body
-    lk = DepthLookup(half_window=2, band=0.08)
+    lk = DepthLookup(depth_half_window=2, depth_band=0.08)
     z = robust_depth(d, np.array([6.5, 10.2, 15.5]), np.array([6.5, 10.5, 10.5]), lk)
     assert z[0] == pytest.approx(0.8)                 # hole skipped
     assert z[1] == pytest.approx(0.8)                 # window straddles the silhouette: body wins
@@ -92,8 +92,8 @@ def test_robust_depth_skips_holes_and_background():
 
 
 def _robust_depth_reference(depth_m, u, v, lk):
-    """The lookup as documented, pixel by pixel: the window's in-image readings in [min_depth, max_depth],
-    the median of those within ``band`` of their near quartile (NaN with fewer than ``min_valid``)."""
+    """The lookup as documented, pixel by pixel: the window's in-image readings in [depth_min, depth_max],
+    the median of those within ``depth_band`` of their near quartile (NaN with fewer than ``depth_min_valid``)."""
     h, w = depth_m.shape
     out = []
     for uk, vk in zip(u, v):
@@ -101,15 +101,15 @@ def _robust_depth_reference(depth_m, u, v, lk):
             out.append(np.nan)
             continue
         c, r = math.floor(uk), math.floor(vk)
-        vals = sorted(float(depth_m[i, j]) for i in range(r - lk.half_window, r + lk.half_window + 1)
-                      for j in range(c - lk.half_window, c + lk.half_window + 1)
+        vals = sorted(float(depth_m[i, j]) for i in range(r - lk.depth_half_window, r + lk.depth_half_window + 1)
+                      for j in range(c - lk.depth_half_window, c + lk.depth_half_window + 1)
                       if 0 <= i < h and 0 <= j < w and np.isfinite(depth_m[i, j])
-                      and lk.min_depth <= depth_m[i, j] <= lk.max_depth)
-        if len(vals) < lk.min_valid:
+                      and lk.depth_min <= depth_m[i, j] <= lk.depth_max)
+        if len(vals) < lk.depth_min_valid:
             out.append(np.nan)
             continue
         ref = vals[(len(vals) - 1) // 4]
-        near = [z for z in vals if ref - lk.band <= z <= ref + lk.band]
+        near = [z for z in vals if ref - lk.depth_band <= z <= ref + lk.depth_band]
         out.append(0.5 * (near[(len(near) - 1) // 2] + near[len(near) // 2]))
     return np.array(out)
 
@@ -124,8 +124,8 @@ def test_robust_depth_equals_the_documented_lookup():
         n = int(rng.integers(1, 7))
         u, v = rng.uniform(-3, w + 3, n), rng.uniform(-3, h + 3, n)
         u[rng.random(n) < 0.1] = np.nan
-        lk = DepthLookup(half_window=int(rng.integers(0, 4)), min_valid=int(rng.integers(1, 6)),
-                         band=float(rng.uniform(0.01, 0.5)))
+        lk = DepthLookup(depth_half_window=int(rng.integers(0, 4)), depth_min_valid=int(rng.integers(1, 6)),
+                         depth_band=float(rng.uniform(0.01, 0.5)))
         np.testing.assert_array_equal(robust_depth(d, u, v, lk), _robust_depth_reference(d, u, v, lk))
 
 
@@ -167,11 +167,12 @@ def test_mediapipe_mapping_and_neck():
     ("right_hip", (-0.3, -0.5, 0.9), (-0.35, -0.4)),         # backwards is -x wherever the user is
 ])
 def test_body_model_votes(name, point, expected):
-    body = EllipsoidBodyModel(depth_offset_upper=0.12, depth_offset_hips=0.05, shoulder_half_width=0.16,
+    body = EllipsoidBodyModel(com_depth_offset_upper=0.12, com_depth_offset_hips=0.05, shoulder_half_width=0.16,
                               hip_half_width=0.10)
     np.testing.assert_allclose(body.votes(np.array([point]), (name,))[0], expected, atol=1e-12)
     assert body.offset("nose") is None
-    np.testing.assert_allclose(EllipsoidBodyModel(depth_offset_upper=0.1, lateral_offset=0.05).offset("neck"), (-0.1, 0.05))
+    np.testing.assert_allclose(EllipsoidBodyModel(com_depth_offset_upper=0.1, com_lateral_offset=0.05).offset("neck"),
+                               (-0.1, 0.05))
 
 
 def test_vote_median_is_robust_to_one_background_keypoint():
@@ -196,8 +197,8 @@ def test_detection_follows_a_new_body_model():
     meas = ComMeasurer(cam.extrinsics, S.body_model(), MeasurementConfig())
     before = meas.measure(frame, depth, cam.depth_intrinsics)
     body = S.body_model()
-    meas.body = EllipsoidBodyModel(body.depth_offset_upper + 0.05, body.depth_offset_hips + 0.05,
-                                   body.shoulder_half_width, body.hip_half_width, body.lateral_offset)
+    meas.body = EllipsoidBodyModel(body.com_depth_offset_upper + 0.05, body.com_depth_offset_hips + 0.05,
+                                   body.shoulder_half_width, body.hip_half_width, body.com_lateral_offset)
     after = meas.measure(frame, depth, cam.depth_intrinsics)
     np.testing.assert_allclose(after.xy - before.xy, (-0.05, 0.0), atol=1e-12)
     pts, names = meas.torso_points(frame, depth, cam.depth_intrinsics)
@@ -282,7 +283,7 @@ def test_colour_and_camera_info_and_keypoints_from_msg():
 def test_trunk_fraction_weights_hips_and_upper_trunk():
     """With hip and upper-trunk votes the CoM is the fraction of the way from the hips' median to the upper
     trunk's; with one group, its median (a forward lean moves the shoulders' votes, not the hips')."""
-    body = EllipsoidBodyModel(trunk_fraction=0.25)
+    body = EllipsoidBodyModel(com_trunk_fraction=0.25)
     names = ("neck", "left_shoulder", "right_shoulder", "left_hip", "right_hip")
     votes = np.array([[-0.40, 0.0], [-0.42, 0.01], [-0.38, -0.01], [-0.60, 0.02], [-0.62, 0.0]])
     h, u = np.array([-0.61, 0.01]), np.array([-0.40, 0.0])

@@ -4,7 +4,7 @@ stamps), late (behind the node clock) and silent inputs, levels and messages, wi
 import pytest
 
 from gaitstab_ros.com.input_health import STREAMS, ComInputHealth
-from gaitstab_ros.legs.scan_health import Level
+from gaitstab_ros.diagnostics import Level
 
 LASER, CAMERA = 1 / 35.7, 1 / 30.0
 

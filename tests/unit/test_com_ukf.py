@@ -33,7 +33,7 @@ def test_paper_model(x, dt, expected):
     ((1.0, 1.0, math.pi, 2.0, 1e-9), 0.5, (0.0, 1.0, -math.pi, 2.0, 1e-9)),           # straight-line limit
 ])
 def test_ctrv_model(x, dt, expected):
-    got = CtrvModel(UkfConfig(model="ctrv")).fx(np.array(x), dt)
+    got = CtrvModel(UkfConfig(motion_model="ctrv")).fx(np.array(x), dt)
     got[2] = (got[2] + math.pi) % (2 * math.pi) - math.pi
     exp = np.array(expected)
     exp[2] = (exp[2] + math.pi) % (2 * math.pi) - math.pi
@@ -43,7 +43,7 @@ def test_ctrv_model(x, dt, expected):
 # -- filterpy is the reference: the lean filter reproduces its UnscentedKalmanFilter ------------------------
 @pytest.mark.parametrize("model", ["paper", "ctrv"])
 def test_sigma_points_and_weights_equal_filterpy(model):
-    f = ComUkf(UkfConfig(model=model))
+    f = ComUkf(UkfConfig(motion_model=model))
     rng = np.random.default_rng(3)
     n = f.model.dim_x
     A = rng.normal(size=(n, n))
@@ -67,7 +67,7 @@ class _FilterpyComUkf:
         self.cfg, self.model = cfg, make_model(cfg)
         n = self.model.dim_x
         self.points = MerweScaledSigmaPoints(n, alpha=1.0, beta=2.0, kappa=0.0, subtract=self.model.residual_x)
-        self.kf = UnscentedKalmanFilter(dim_x=n, dim_z=2, dt=cfg.max_step, hx=lambda s: s[:2], fx=self.model.fx,
+        self.kf = UnscentedKalmanFilter(dim_x=n, dim_z=2, dt=cfg.max_predict_step, hx=lambda s: s[:2], fx=self.model.fx,
                                         points=self.points, x_mean_fn=self.model.x_mean,
                                         residual_x=self.model.residual_x)
         self.kf.R = np.diag(np.square(cfg.obs_sigma))
@@ -76,7 +76,7 @@ class _FilterpyComUkf:
         self.kf.x, self.kf.P = self.model.initial(np.asarray(z, dtype=float), self.kf.R)
 
     def predict(self, dt):
-        n = min(100, max(1, math.ceil(dt / self.cfg.max_step - 1e-9)))
+        n = min(100, max(1, math.ceil(dt / self.cfg.max_predict_step - 1e-9)))
         for _ in range(n):
             self.kf.Q = self.model.Q(self.kf.x, dt / n)
             self.kf.predict(dt=dt / n)
@@ -94,9 +94,9 @@ class _FilterpyComUkf:
             self.kf.x[2] = (self.kf.x[2] + math.pi) % (2 * math.pi) - math.pi
 
 
-CONFIGS = [UkfConfig(model="paper"), UkfConfig(model="ctrv"),
-           UkfConfig(model="paper", position_noise=0.3, velocity_damping=0.5, obs_sigma=(0.03, 0.03)),
-           UkfConfig(model="ctrv", position_noise=0.3, velocity_damping=0.5, obs_sigma=(0.03, 0.03))]
+CONFIGS = [UkfConfig(motion_model="paper"), UkfConfig(motion_model="ctrv"),
+           UkfConfig(motion_model="paper", position_noise=0.3, velocity_damping=0.5, obs_sigma=(0.03, 0.03)),
+           UkfConfig(motion_model="ctrv", position_noise=0.3, velocity_damping=0.5, obs_sigma=(0.03, 0.03))]
 CONFIG_IDS = ["paper", "ctrv", "paper-project", "ctrv-project"]
 STEP_TOL = 1e-10        # one step from the same (x, P) (observed: < 1e-11)
 TRAJECTORY_TOL = 1e-9   # 400 free-running steps at laser/camera rates (observed: < 1e-10)
@@ -183,8 +183,8 @@ def test_update_is_the_kalman_update_for_the_linear_observation():
 # observable (moving steadily at 0.8 m/s, sigma_v 0.3, 3 cm observations): with the paper's sigma_v the
 # speed wanders through zero within seconds, the heading flips, and no Gaussian filter stays consistent.
 SCENARIOS = {
-    "paper": (UkfConfig(model="paper"), (-0.6, 0.0, 0.0, 0.0), (0.15, 0.2, 0.3, 0.5)),
-    "ctrv": (UkfConfig(model="ctrv", obs_sigma=(0.03, 0.03), sigma_v=0.3, sigma_omega=0.5),
+    "paper": (UkfConfig(motion_model="paper"), (-0.6, 0.0, 0.0, 0.0), (0.15, 0.2, 0.3, 0.5)),
+    "ctrv": (UkfConfig(motion_model="ctrv", obs_sigma=(0.03, 0.03), sigma_v=0.3, sigma_omega=0.5),
              (-0.6, 0.0, 0.3, 0.8, 0.0), (0.03, 0.03, 0.1, 0.1, 0.2)),
 }
 N_RUNS, N_STEPS, DT, CAMERA_EVERY = 20, 200, 0.025, 4
@@ -222,7 +222,7 @@ def test_nees_within_chi_square_bounds(name):
 # -- long gaps ------------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("model", ["paper", "ctrv"])
 def test_covariance_stays_positive_definite_through_long_gaps(model):
-    f = ComUkf(UkfConfig(model=model))
+    f = ComUkf(UkfConfig(motion_model=model))
     f.initialise([-0.6, 0.05])
     for k in range(40):
         f.predict(DT)

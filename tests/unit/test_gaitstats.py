@@ -11,7 +11,7 @@ import pytest
 
 from gaitstab_ros.sim import gaitstats as gs
 from gaitstab_ros.sim.mocap import LandmarkTrial, grf_events, read_c3d, read_trc, static_height, trial_from_markers
-from gaitstab_ros.stability import margins
+from gaitstab_ros.gait import margins
 from gaitstab_ros.types import GaitPhase
 
 from synthetic_gait import KTK, RAJ, RAJ_GRF, RAJ_STATIC, REAL, marker_name, needs_real, synthetic_walk  # noqa: F401

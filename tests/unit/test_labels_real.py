@@ -9,7 +9,7 @@ from gaitstab_ros.sim import gaitstats, mocap
 from gaitstab_ros.sim.gait_walker import simulate_walk
 from gaitstab_ros.sim.profiles import HEALTHY, make_subject
 from gaitstab_ros.sim.walk_trial import walk_to_trial
-from gaitstab_ros.stability.margins import REAL_HEALTHY_THRESHOLDS, label_frames
+from gaitstab_ros.gait.margins import REAL_HEALTHY_THRESHOLDS, label_frames
 from gaitstab_ros.types import StabilityLabel
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "real"

@@ -59,7 +59,7 @@ def _person_bag(path, ros1: bool, n: int = 40):
     import numpy as np
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-    from gaitstab_ros.legs.synthetic import synthetic_walk, walk_scans
+    from gaitstab_ros.lab.legs.synthetic import synthetic_walk, walk_scans
 
     laser_xy, yaw = (-0.25, 0.0), math.pi
     walk = synthetic_walk(duration=n / 10.0, rate=10.0, t0=100.0)

@@ -70,8 +70,8 @@ def test_gait_state_message_round_trip():
     from builtin_interfaces.msg import Time
 
     from gaitstab_nodes.convert import gait_estimate_from_msg, gait_state_to_msg, laser_scan_from_msg
-    from gaitstab_nodes.cdr import from_cdr, to_cdr
-    from gaitstab_ros.legs.synthetic import raycast_circles
+    from gaitstab_ros.rostools.cdr import from_cdr, to_cdr
+    from gaitstab_ros.lab.legs.synthetic import raycast_circles
 
     est = GaitEstimate(12.5, LegEstimate(np.array([-0.6, 0.1]), np.array([0.3, 0.0]), np.eye(2) * 1e-4, True),
                        LegEstimate(np.array([-0.7, -0.1]), np.array([-0.4, 0.01]), np.diag([2e-4, 1e-4]), False),

@@ -9,7 +9,7 @@ import pytest
 
 from gaitstab_ros.legs.config import LegTrackerConfig
 from gaitstab_ros.legs.detection import Detections, LegDetector, fit_circles, segment
-from gaitstab_ros.legs.synthetic import raycast_circles
+from gaitstab_ros.lab.legs.synthetic import raycast_circles
 from gaitstab_ros.types import LaserScanData
 
 REAL = Path(__file__).resolve().parents[3] / "shared" / "data" / "real"
@@ -159,7 +159,7 @@ def test_segment_and_circle_fit_on_known_geometry():
 
 @pytest.mark.skipif(not POSITIVE.is_file(), reason="shared real bag not available")
 def test_real_labelled_legs_are_detected():
-    from gaitstab_ros.legs.realscans import labelled_detection_scores, read_labelled
+    from gaitstab_ros.lab.legs.realscans import labelled_detection_scores, read_labelled
 
     cfg = LegTrackerConfig.from_file(Path(__file__).resolve().parents[2] / "config" / "leg_tracker_room.yaml")
     pairs = read_labelled(POSITIVE)
@@ -171,7 +171,7 @@ def test_real_labelled_legs_are_detected():
 
 @pytest.mark.skipif(not STATIONARY.is_file(), reason="shared real bag not available")
 def test_real_room_scans_give_candidates_and_survive_damage():
-    from gaitstab_ros.legs.bagdata import read_scans
+    from gaitstab_ros.lab.legs.bagdata import read_scans
 
     cfg = LegTrackerConfig.from_file(Path(__file__).resolve().parents[2] / "config" / "leg_tracker_room.yaml")
     det = LegDetector(cfg)

@@ -5,12 +5,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from gaitstab_ros.legs.baseline import NearestNeighbourKFTracker
+from gaitstab_ros.lab.legs.baseline import NearestNeighbourKFTracker
 from gaitstab_ros.legs.config import LegTrackerConfig
 from gaitstab_ros.legs.detection import Detections
 from gaitstab_ros.legs.estimate import TrackStatus
-from gaitstab_ros.legs.metrics import EstimateArrays, Truth, score
-from gaitstab_ros.legs.synthetic import raycast_circles, synthetic_walk, walk_scans
+from gaitstab_ros.lab.legs.metrics import EstimateArrays, Truth, score
+from gaitstab_ros.lab.legs.synthetic import raycast_circles, synthetic_walk, walk_scans
 from gaitstab_ros.legs.tracker import LegTracker, pick_leg_pair
 
 CFG = LegTrackerConfig.default()
@@ -286,7 +286,7 @@ def test_baseline_tracks_the_same_walk(walk):
 
 def test_simulated_walk_phases_follow_the_cycle(tmp_path):
     """The project's simulator (healthy profile, 12 s): phases in cycle order, most frames right, legs on track."""
-    from gaitstab_ros.legs.bagdata import read_sim_bag
+    from gaitstab_ros.lab.legs.bagdata import read_sim_bag
     from gaitstab_ros.sim.profiles import make_subject
     from gaitstab_ros.sim.session import SensorSetup, simulate_session
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from gaitstab_ros.legs.config import LegTrackerConfig
-from gaitstab_ros.legs.evaluate import evaluate_bags
+from gaitstab_ros.lab.legs.evaluate import evaluate_bags
 from gaitstab_ros.paths import config_dir
 from gaitstab_ros.sim.mocap_walk import simulate_mocap
 from gaitstab_ros.sim.session import SensorSetup

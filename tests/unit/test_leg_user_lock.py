@@ -7,9 +7,9 @@ import pytest
 
 from gaitstab_ros.legs.config import LegTrackerConfig
 from gaitstab_ros.legs.estimate import TrackStatus
-from gaitstab_ros.legs.metrics import EstimateArrays, Truth, captured, score
+from gaitstab_ros.lab.legs.metrics import EstimateArrays, Truth, captured, score
 from gaitstab_ros.legs.static_map import StaticMap
-from gaitstab_ros.legs.synthetic import raycast_circles
+from gaitstab_ros.lab.legs.synthetic import raycast_circles
 from gaitstab_ros.legs.tracker import LegTracker, pick_leg_pair
 
 CFG = LegTrackerConfig.default()
@@ -137,7 +137,7 @@ def busy_bag(tmp_path_factory):
 
 
 def test_busy_scene_adds_others_with_ground_truth_and_keeps_the_walk(busy_bag):
-    from gaitstab_ros.legs.bagdata import read_sim_bag
+    from gaitstab_ros.lab.legs.bagdata import read_sim_bag
 
     path, s, plain = busy_bag
     kinds = {p["kind"] for p in s.distractors["people"]}
@@ -157,7 +157,7 @@ def test_busy_scene_adds_others_with_ground_truth_and_keeps_the_walk(busy_bag):
 
 
 def test_the_tracker_stays_on_the_user_in_the_busy_scene(busy_bag):
-    from gaitstab_ros.legs.bagdata import read_sim_bag
+    from gaitstab_ros.lab.legs.bagdata import read_sim_bag
 
     run = read_sim_bag(busy_bag[0])
     tr = LegTracker(CFG, np.random.default_rng(0))

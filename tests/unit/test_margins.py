@@ -7,7 +7,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from gaitstab_ros.stability.margins import (
+from gaitstab_ros.gait.margins import (
     LabelThresholds,
     base_of_support,
     convex_hull,
@@ -169,7 +169,7 @@ def test_bos_margins_invariant_to_rigid_motion(lf, rf, lh, rh, com, phase, angle
 @settings(max_examples=50, deadline=None)
 @given(st.lists(st.tuples(st.lists(point, min_size=3, max_size=9), point), min_size=1, max_size=6))
 def test_batch_equals_single(cases):
-    from gaitstab_ros.stability.margins import pad_polygons, signed_distance_batch
+    from gaitstab_ros.gait.margins import pad_polygons, signed_distance_batch
 
     hulls, pts = [], []
     for pts_list, q in cases:

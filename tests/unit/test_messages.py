@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gaitstab_msgs.msg import BodyKeypoints, CenterOfMass, FallRisk, GaitState, Keypoint
-from gaitstab_nodes.cdr import from_cdr, to_cdr, type_name
+from gaitstab_ros.rostools.cdr import from_cdr, to_cdr, type_name
 from gaitstab_ros import paths
 from gaitstab_ros.bag import BagReader, BagWriter
 from gaitstab_ros.bag.typestore import gaitstab_type_names, typestore

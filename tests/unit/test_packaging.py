@@ -32,9 +32,12 @@ def _imports(tree):
 
 
 def test_core_never_imports_rclpy():
-    """No ROS import in gaitstab_ros; the CLI alone may import the rclpy side, lazily inside a function."""
+    """No ROS import in gaitstab_ros but in ``gaitstab_ros.rostools`` (the ROS-side tools: replay driver,
+    doctor's ROS checks, CDR); the CLI may import the rclpy side, lazily inside a function."""
     offenders = []
     for path in (ROOT / "gaitstab_ros").rglob("*.py"):
+        if path.parent.name == "rostools":
+            continue
         tree = ast.parse(path.read_text(), str(path))
         top_level = {id(n) for n in tree.body}
         for node, names in _imports(tree):
@@ -48,7 +51,8 @@ def test_core_never_imports_rclpy():
 
 def test_importing_the_core_does_not_load_rclpy():
     code = ("import sys, gaitstab_ros, gaitstab_ros.bag, gaitstab_ros.params, gaitstab_ros.checks, "
-            "gaitstab_ros.replay.contract; print('rclpy' in sys.modules)")
+            "gaitstab_ros.replay.contract, gaitstab_ros.rostools, gaitstab_ros.lab, gaitstab_ros.messages; "
+            "print('rclpy' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
 

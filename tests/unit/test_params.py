@@ -66,17 +66,21 @@ def test_rclpy_node_rejects_misspelled_yaml_parameter(tmp_path):
     ctx = Context()
     rclpy.init(args=[], context=ctx)
     try:
-        node = Node("test_params_node", context=ctx, cli_args=["--ros-args", "--params-file", str(good)])
-        values = declare_parameters(node, SPECS)
+        # the node's own arguments are passed on: declare_parameters reads the given values from the ROS arguments
+        # (the process's, and these), not from rclpy's private state
+        args = ["--ros-args", "--params-file", str(good)]
+        node = Node("test_params_node", context=ctx, cli_args=args)
+        values = declare_parameters(node, SPECS, cli_args=args)
         assert values["particles"] == 120
         assert node.get_parameter("particles").value == 120
         assert node.get_parameter("gate_probability").value == 1.0  # int in YAML, double declared
         desc = node.describe_parameters(["particles"])[0]
         assert "particles per leg" in desc.description and desc.integer_range[0].from_value == 10
         node.destroy_node()
-        node = Node("test_params_node", context=ctx, cli_args=["--ros-args", "--params-file", str(bad)])
+        args = ["--ros-args", "--params-file", str(bad)]
+        node = Node("test_params_node", context=ctx, cli_args=args)
         with pytest.raises(ParameterError, match="particels"):
-            declare_parameters(node, SPECS)
+            declare_parameters(node, SPECS, cli_args=args)
         node.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)

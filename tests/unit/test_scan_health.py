@@ -10,8 +10,9 @@ import pytest
 from gaitstab_ros.legs.config import LegTrackerConfig
 from gaitstab_ros.legs.detection import LegDetector
 from gaitstab_ros.legs.estimate import TrackStatus
-from gaitstab_ros.legs.scan_health import INVALID_REASONS, InputTiming, Level, ScanHealth, scan_problem
-from gaitstab_ros.legs.synthetic import raycast_circles
+from gaitstab_ros.diagnostics import InputTiming, Level
+from gaitstab_ros.legs.scan_health import INVALID_REASONS, ScanHealth, scan_problem
+from gaitstab_ros.lab.legs.synthetic import raycast_circles
 from gaitstab_ros.legs.tracker import LegTracker
 from gaitstab_ros.types import LaserScanData
 

@@ -53,7 +53,7 @@ def test_same_seed_same_bag_different_seed_differs(bags):
 
 def test_topics_types_and_rclpy_decoding(bags):
     pytest.importorskip("rclpy")
-    from gaitstab_nodes.cdr import from_cdr, message_class
+    from gaitstab_ros.rostools.cdr import from_cdr, message_class
 
     with BagReader(bags["a"]) as bag:
         topics = bag.topics()

@@ -11,7 +11,7 @@ from gaitstab_ros.sim.gait_walker import EVENT_FALL, RECOVERY_MAX_STEP, simulate
 from gaitstab_ros.sim.profiles import HEALTHY, PROFILES, default_cohort, make_subject
 from gaitstab_ros.sim.session import SensorSetup, simulate_session
 from gaitstab_ros.sim.walker import EVENT_STUMBLE
-from gaitstab_ros.stability.margins import episodes
+from gaitstab_ros.gait.margins import episodes
 from gaitstab_ros.types import GaitPhase, StabilityLabel
 
 NO_CAMERA = SensorSetup(camera_enabled=False)

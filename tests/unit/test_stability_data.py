@@ -7,10 +7,10 @@ import pytest
 
 from gaitstab_ros.sim.profiles import make_subject
 from gaitstab_ros.sim.session import simulate_session
-from gaitstab_ros.stability.augment import AugmentConfig, augment_session, relabel
-from gaitstab_ros.stability.baselines import SvmBaseline, TibiaFootOffsets, rule_based_labels
-from gaitstab_ros.stability.dataset import build_session
-from gaitstab_ros.stability.margins import LabelThresholds
+from gaitstab_ros.lab.stability.augment import AugmentConfig, augment_session, relabel
+from gaitstab_ros.lab.stability.baselines import SvmBaseline, TibiaFootOffsets, rule_based_labels
+from gaitstab_ros.lab.stability.dataset import build_session
+from gaitstab_ros.gait.margins import LabelThresholds
 from gaitstab_ros.legs.config import LegTrackerConfig
 from gaitstab_ros.com import config as com_config
 from gaitstab_ros.paths import config_dir

@@ -6,7 +6,7 @@ import pytest
 
 from gaitstab_ros.stability.alarm import (FALL_RISK, SAFE, UNKNOWN, ComSample, FallRiskMonitor, GaitSample,
                                           MonitorConfig)
-from gaitstab_ros.stability.decisions import EventCounts, node_states
+from gaitstab_ros.lab.stability.decisions import EventCounts, node_states
 
 DT = 0.028
 
@@ -81,8 +81,8 @@ def test_event_counts():
 def test_tuned_alarm_always_turns_off_again():
     """The validation tuning never picks a latch (an off-threshold of 0 would hold an alarm for ever and
     count every later episode as caught)."""
-    from gaitstab_ros.stability.experiments import ALARM_GRID, tune_alarm
-    from gaitstab_ros.stability.session_data import SessionData
+    from gaitstab_ros.lab.stability.experiments import ALARM_GRID, tune_alarm
+    from gaitstab_ros.lab.stability.session_data import SessionData
 
     rng = np.random.default_rng(0)
     n = 3000

@@ -10,7 +10,7 @@ from gaitstab_ros.stability.artifact import ModelFileError, load_bundle, save_bu
 from gaitstab_ros.stability.features import IGNORE_LABEL, N_FEATURES, Standardizer, make_clips
 from gaitstab_ros.stability.inference import StreamingPredictor, TorchWindowedPredictor, WindowedPredictor
 from gaitstab_ros.stability.model import ModelConfig, build_model
-from gaitstab_ros.stability.train import TrainConfig, predict_clips, predict_sequence, train_model
+from gaitstab_ros.lab.stability.train import TrainConfig, predict_clips, predict_sequence, train_model
 
 ARCHS = [ModelConfig(arch="fc_lstm", hidden=16, layers=2), ModelConfig(arch="lstm", hidden=16, layers=1)]
 

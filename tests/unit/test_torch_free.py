@@ -60,7 +60,7 @@ def _torch_model_from_pt():
 def test_shipped_arrays_are_the_trained_weights_and_give_the_same_probabilities():
     from gaitstab_ros.stability.inference import WindowedPredictor
     from gaitstab_ros.stability.ring_lstm import RingWindowNet
-    from gaitstab_ros.stability.train import predict_sequence
+    from gaitstab_ros.lab.stability.train import predict_sequence
 
     bundle = load_bundle(CARD)
     doc = json.loads(CARD.read_text())
@@ -165,7 +165,7 @@ def test_array_file_errors_are_clear(tmp_path):
 
 
 def test_a_card_without_arrays_says_how_to_export_them(tmp_path):
-    from gaitstab_ros.stability.shipping import export_arrays
+    from gaitstab_ros.lab.stability.shipping import export_arrays
 
     card = _bundle(tmp_path)
     v2 = json.loads(card.read_text())

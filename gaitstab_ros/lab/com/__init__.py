@@ -1,0 +1,1 @@
+"""Offline tools of the CoM estimator: evaluation (Table II), benchmark, synthetic scenes."""

@@ -1,0 +1,1 @@
+"""Offline tools of the leg tracker: evaluation, metrics, benchmark, real scans, synthetic scans, baseline."""

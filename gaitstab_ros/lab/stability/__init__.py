@@ -1,0 +1,1 @@
+"""Offline tools of the stability predictor: datasets, training, experiments, baselines, metrics, reports."""
