@@ -14,6 +14,7 @@ TARGETS: dict[str, tuple[str, str]] = {
     "legs": ("gaitstab_ros.cli.legs_evaluate", "leg tracker (IMM-PF + JPDA) vs the NN-KF baseline on simulated bags"),
     "legs-real": ("gaitstab_ros.cli.legs_real", "leg detector and tracker on the shared real laser recordings"),
     "com": ("gaitstab_ros.cli.com_evaluate", "CoM estimator (UKF) vs the raw pose detections on simulated bags (Table II)"),
+    "graph": ("gaitstab_ros.cli.graph_evaluate", "the three cores chained offline, as the lockstep replay (bulk, per-frame .npz)"),
 }
 
 
