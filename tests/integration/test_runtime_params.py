@@ -64,9 +64,11 @@ class Parameters:
 def test_the_alarm_threshold_set_at_run_time_changes_the_decision(ros_env, tmp_path):
     from gaitstab_msgs.msg import FallRisk
 
-    # P(Fall Risk) = 0.45 for every frame: SAFE under the default alarm (on 0.5, off 0.4)
+    # P(Fall Risk) = 0.45 for every frame: SAFE under the default alarm (on 0.5, off 0.4). max_input_age 5 s: a
+    # stall of this process on a loaded machine must not let a heartbeat clear the window and the alarm (right
+    # for the node, but not what this test is about)
     with node_process(ros_env, "--ros-args", "-p", f"model_file:={_forced_bundle(tmp_path, 0.45)}", "-p",
-                      "warmup_frames:=5", module="gaitstab_nodes.stability_node") as proc, \
+                      "warmup_frames:=5", "-p", "max_input_age:=5.0", module="gaitstab_nodes.stability_node") as proc, \
             closing(Harness()) as h:
         params = Parameters(h)
         assert h.spin_until(lambda: h.connected() and params.ready(), 30), "node did not come up"
@@ -107,11 +109,16 @@ def test_the_alarm_threshold_set_at_run_time_changes_the_decision(ros_env, tmp_p
         # threshold and hysteresis together (a set valid only as a whole): p = 0.45 is below the new off_threshold,
         # so the alarm turns off after min_off_frames frames (under the old off_threshold it never would)
         assert not params.set_atomically(off_threshold=0.47).successful  # alone it breaks off <= on
+        mark = len(h.received)
         result = params.set_atomically(on_threshold=0.5, off_threshold=0.47, min_off_frames=20)
         assert result.successful, result.reason
-        states = [m.state for m in batch(30)]
+        batch(30)
+        # every frame decided since the call began, in order: frames keep going out while the call is pending, so
+        # the switch falls somewhere among them; before it (old off_threshold) the alarm holds, after it the 20th
+        # frame below the new off_threshold turns it off — at least 19 FALL_RISK, then SAFE for good
+        states = [m.state for m in h.received[mark:] if m.state != FallRisk.UNKNOWN]
         off = states.index(FallRisk.SAFE)
-        assert 0 < off <= 20 and set(states[:off]) == {FallRisk.FALL_RISK} and set(states[off:]) == {FallRisk.SAFE}, \
+        assert off >= 19 and set(states[:off]) == {FallRisk.FALL_RISK} and set(states[off:]) == {FallRisk.SAFE}, \
             states
         assert params.get("on_threshold", "off_threshold", "min_off_frames") == [0.5, 0.47, 20]
     log = proc.output()
