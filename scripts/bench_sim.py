@@ -8,7 +8,8 @@ Stages (one subject, default profile of the sample bag):
   bag       + building the messages and writing the compressed mcap bag (end to end, what `simulate` does)
   writer    of which the bag writer alone (rosbags mcap + zstd), fed the same messages
 
-Usage: taskset -c 0 .venv/bin/python scripts/bench_sim.py [--duration 60] [--repeat 3]
+Usage: taskset -c 0 .venv/bin/python scripts/bench_sim.py [--duration 60] [--repeat 3] [--hog]
+(``--hog``: a busy loop pinned to every other core during the runs, for the figure "beside a busy core".)
 CPU time (time.process_time) is reported because the machine may be shared; wall time is printed too, and
 the load average before and after (other processes on the same core slow the CPU time down as well).
 """
@@ -86,7 +87,37 @@ def main() -> int:
     ap = argparse.ArgumentParser(description="simulated seconds per CPU second, default sensors")
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--hog", action="store_true",
+                    help="keep a CPU-bound process busy on every other core of this process's CPU set during the "
+                         "runs (issue 18: the simulator beside a busy core); pin this process, e.g. taskset -c 0")
     args = ap.parse_args()
+    hogs = _start_hogs() if args.hog else []
+    try:
+        return _run(args)
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
+
+
+def _start_hogs() -> list:
+    """One busy loop per core outside this process's affinity (all other cores of the machine)."""
+    import subprocess
+
+    mine = os.sched_getaffinity(0)
+    others = sorted(set(range(os.cpu_count() or 1)) - mine)
+    if not others:
+        raise SystemExit("--hog: this process may run on every core; pin it first (taskset -c 0 ...)")
+    hogs = []
+    for cpu in others:
+        p = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        os.sched_setaffinity(p.pid, {cpu})
+        hogs.append(p)
+    print(f"CPU hogs on core(s) {others}; this process on {sorted(mine)}", flush=True)
+    return hogs
+
+
+def _run(args) -> int:
     load0 = os.getloadavg()
     simulate_walk(sample_subject(), 2.0, np.random.default_rng(0))  # warm caches / imports
     typestore()
