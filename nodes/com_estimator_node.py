@@ -47,18 +47,16 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image
 
 from gaitstab_msgs.msg import BodyKeypoints, CenterOfMass, GaitState
-from gaitstab_nodes.convert import (center_of_mass_to_msg, new_session_id, stamp_ns,
-                                    static_transforms_from_msg)
+from gaitstab_nodes.convert import center_of_mass_to_msg, new_session_id, stamp_ns
 from gaitstab_nodes.params import declare_config
 from gaitstab_nodes.qos import STATE_QOS
 from gaitstab_nodes.runner import StartupError, run_node
-from gaitstab_nodes.tf_static import subscribe_tf_static
+from gaitstab_nodes.tf_static import StaticPose
 from gaitstab_ros.com.config import NODE_NAME, PARAMS, ComEstimatorConfig, build_pipeline
 from gaitstab_ros.com.input_health import ComInputHealth
 from gaitstab_ros.com.transforms import CameraExtrinsics
 from gaitstab_ros.com.types import ComEstimate, ComStatus
-from gaitstab_ros.extrinsics import (WARN_ANGLE, WARN_DISTANCE, TfStaticExtrinsics,
-                                     camera_body_pose, camera_pose_difference)
+from gaitstab_ros.extrinsics import WARN_ANGLE, WARN_DISTANCE, camera_body_pose, camera_pose_difference
 from gaitstab_ros.messages.camera import CameraInput, feed
 from gaitstab_ros.params import ParameterError
 from gaitstab_ros.stamps import stamp_seconds
@@ -90,63 +88,45 @@ class ComEstimatorNode(Node):
         self.create_subscription(BodyKeypoints, "body_keypoints", self.on_keypoints, qos_profile_sensor_data)
         self.create_subscription(GaitState, "gait_state", self.on_gait_state, STATE_QOS)
         self.create_timer(self.values["diagnostics_period"], self.on_diagnostics)
-        self.extrinsics: TfStaticExtrinsics | None = None
-        self.camera_source = "parameters"  # where the camera pose in use comes from (diagnostics)
-        self._taken: str | None = None  # the chain of the /tf_static pose in use, if any
+        self.tf_pose: StaticPose | None = None  # the camera pose from /tf_static, when asked for
         if self.values["extrinsics_from_tf_static"]:
-            self._subscribe_tf_static()
+            self.tf_pose = StaticPose(self, self.frame_id, self.values["camera_frame"], "base_frame and camera_frame",
+                                      self._apply_tf_pose)
         v = self.values
         self.get_logger().info(
             f"CoM UKF '{v['motion_model']}' (sigma_v {v['sigma_v']} m/s, sigma_omega {v['sigma_omega']} rad/s, "
             f"obs sigma {v['obs_sigma']} m); camera at {v['camera_position']} m, rpy {v['camera_rpy']} rad in "
             f"{self.frame_id}; predicting through camera gaps up to {v['prediction_horizon']} s (then STALE); "
             f"session {self.session_id}")
-        if self.extrinsics is not None:
+        if self.tf_pose is not None:
             self.get_logger().info(
                 f"extrinsics_from_tf_static: waiting for {self.frame_id} -> {v['camera_frame']} on /tf_static; the "
                 "camera pose of the parameters is used until then")
 
     # -- camera pose from /tf_static -------------------------------------------------------------------
-    def _subscribe_tf_static(self) -> None:
-        self.extrinsics = subscribe_tf_static(self, self.frame_id, self.values["camera_frame"],
-                                              "base_frame and camera_frame", self.on_tf_static)
-        self.camera_source = "parameters (waiting for /tf_static)"
-
-    def on_tf_static(self, msg) -> None:
+    def _apply_tf_pose(self, pose, chain: str) -> str | None:
+        """Measure with the camera pose of ``pose`` (a /tf_static chain) from the next frame on; None when taken,
+        else why not (StaticPose)."""
         log = self.get_logger()
+        old = self.pipeline.measurer.extrinsics
         try:
-            update = self.extrinsics.add(static_transforms_from_msg(msg))
-            for why in update.rejected:
-                log.warning(f"/tf_static: transform rejected: {why}")
-            if update.pose is None:
-                if self.extrinsics.pose is None:
-                    self.camera_source = f"parameters (not on /tf_static yet: {update.problem})"
-                return
-            chain = self.extrinsics.chain
-            old = self.pipeline.measurer.extrinsics
-            try:
-                position, rpy = camera_body_pose(update.pose)
-                position = _BY_NAME["camera_position"].validate(list(position))  # the parameters' ranges
-                rpy = _BY_NAME["camera_rpy"].validate(list(rpy))
-            except ParameterError as exc:
-                log.warning(f"/tf_static: the camera pose {chain} ({update.pose.describe()}) is not used: {exc}")
-                self.camera_source = (f"/tf_static ({self._taken}); a newer pose was rejected: {exc}" if self._taken
-                                      else f"parameters (the /tf_static pose was rejected: {exc})")
-                return
-            self.pipeline.measurer.extrinsics = CameraExtrinsics(tuple(position), tuple(rpy))
-            self._taken = chain
-            self.camera_source = f"/tf_static ({chain})"
-            log.info(f"camera pose from /tf_static ({chain}): camera_position [{position[0]:.3f}, {position[1]:.3f}, "
-                     f"{position[2]:.3f}] m, camera_rpy [{rpy[0]:.3f}, {rpy[1]:.3f}, {rpy[2]:.3f}] rad (of the body "
-                     f"frame; optical frame {update.pose.describe()}); it was {list(old.position)}, {list(old.rpy)}")
-            p = self.values
-            d, a = camera_pose_difference(position, rpy, p["camera_position"], p["camera_rpy"])
-            if d > WARN_DISTANCE or a > WARN_ANGLE:
-                log.warning(f"the camera pose on /tf_static differs from camera_position, camera_rpy by {100 * d:.1f} "
-                            f"cm and {math.degrees(a):.1f} deg: the parameters are wrong for this robot (or its URDF "
-                            "is); the /tf_static pose is used")
-        except Exception as exc:  # noqa: BLE001 - never die on a /tf_static message
-            log.warning(f"/tf_static message rejected: {type(exc).__name__}: {exc}", throttle_duration_sec=5.0)
+            position, rpy = camera_body_pose(pose)
+            position = _BY_NAME["camera_position"].validate(list(position))  # the parameters' ranges
+            rpy = _BY_NAME["camera_rpy"].validate(list(rpy))
+        except ParameterError as exc:
+            log.warning(f"/tf_static: the camera pose {chain} ({pose.describe()}) is not used: {exc}")
+            return str(exc)
+        self.pipeline.measurer.extrinsics = CameraExtrinsics(tuple(position), tuple(rpy))
+        log.info(f"camera pose from /tf_static ({chain}): camera_position [{position[0]:.3f}, {position[1]:.3f}, "
+                 f"{position[2]:.3f}] m, camera_rpy [{rpy[0]:.3f}, {rpy[1]:.3f}, {rpy[2]:.3f}] rad (of the body "
+                 f"frame; optical frame {pose.describe()}); it was {list(old.position)}, {list(old.rpy)}")
+        p = self.values
+        d, a = camera_pose_difference(position, rpy, p["camera_position"], p["camera_rpy"])
+        if d > WARN_DISTANCE or a > WARN_ANGLE:
+            log.warning(f"the camera pose on /tf_static differs from camera_position, camera_rpy by {100 * d:.1f} "
+                        f"cm and {math.degrees(a):.1f} deg: the parameters are wrong for this robot (or its URDF "
+                        "is); the /tf_static pose is used")
+        return None
 
     def _now(self) -> float:
         """The node clock [s] (simulated time under replay)."""
@@ -207,12 +187,11 @@ class ComEstimatorNode(Node):
             self._warn("diagnostics", exc)
             return
         ext = self.pipeline.measurer.extrinsics
-        values = [*r.values, ("camera pose source", self.camera_source),
+        values = [*r.values, ("camera pose source", "parameters" if self.tf_pose is None else self.tf_pose.source),
                   ("camera pose (camera_position [m]; camera_rpy [rad])",
                    "{:.3f}, {:.3f}, {:.3f}; {:.3f}, {:.3f}, {:.3f}".format(*ext.position, *ext.rpy))]
-        if self.extrinsics is not None:
-            values += [("/tf_static messages", str(self.extrinsics.messages)),
-                       ("/tf_static transforms rejected", str(self.extrinsics.rejected))]
+        if self.tf_pose is not None:
+            values += self.tf_pose.diagnostic_values()
         st = DiagnosticStatus(name=f"{self.get_name()}: inputs", hardware_id="gaitstab", level=bytes([int(r.level)]),
                               message=r.message, values=[KeyValue(key=k, value=v) for k, v in values])
         arr = DiagnosticArray(status=[st])

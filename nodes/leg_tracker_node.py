@@ -35,14 +35,13 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 
 from gaitstab_msgs.msg import GaitState
-from gaitstab_nodes.convert import (gait_state_to_msg, laser_scan_from_msg, new_session_id,
-                                    static_transforms_from_msg)
+from gaitstab_nodes.convert import gait_state_to_msg, laser_scan_from_msg, new_session_id
 from gaitstab_nodes.params import declare_config
 from gaitstab_nodes.qos import STATE_QOS
 from gaitstab_nodes.runner import StartupError, run_node
-from gaitstab_nodes.tf_static import subscribe_tf_static
-from gaitstab_ros.extrinsics import (WARN_ANGLE, WARN_DISTANCE, ExtrinsicsError, TfStaticExtrinsics,
-                                     laser_pose_difference, planar_laser_pose)
+from gaitstab_nodes.tf_static import StaticPose
+from gaitstab_ros.extrinsics import (WARN_ANGLE, WARN_DISTANCE, ExtrinsicsError, laser_pose_difference,
+                                     planar_laser_pose)
 from gaitstab_ros.legs.config import NODE_NAME, LegTrackerConfig
 from gaitstab_ros.legs.estimate import GaitEstimate
 from gaitstab_ros.legs.scan_health import ScanHealth, scan_problem
@@ -71,60 +70,42 @@ class LegTrackerNode(Node):
         self.create_timer(self.config.diagnostics_period, self.on_diagnostics)
         self.scans = 0
         self.session_id = new_session_id()  # in every gait_state: consumers see a restart
-        self.extrinsics: TfStaticExtrinsics | None = None
-        self.laser_source = "parameters"  # where the laser pose in use comes from (diagnostics)
-        self._taken: str | None = None  # the chain of the /tf_static pose in use, if any
+        self.tf_pose: StaticPose | None = None  # the laser pose from /tf_static, when asked for
         if self.config.extrinsics_from_tf_static:
-            self._subscribe_tf_static()
+            self.tf_pose = StaticPose(self, self.config.frame_id, self.config.laser_frame, "frame_id and laser_frame",
+                                      self._apply_tf_pose)
         self.get_logger().info(
             f"tracking legs: {self.config.particles_per_mode} particles per leg and phase, laser at "
             f"({self.config.laser_x:.3f}, {self.config.laser_y:.3f}, yaw {self.config.laser_yaw:.3f}) in "
             f"{self.config.frame_id}; session {self.session_id}")
-        if self.extrinsics is not None:
+        if self.tf_pose is not None:
             self.get_logger().info(
                 f"extrinsics_from_tf_static: waiting for {self.config.frame_id} -> {self.config.laser_frame} on "
                 "/tf_static; the laser pose of the parameters is used until then")
 
     # -- laser pose from /tf_static --------------------------------------------------------------------
-    def _subscribe_tf_static(self) -> None:
-        self.extrinsics = subscribe_tf_static(self, self.config.frame_id, self.config.laser_frame,
-                                              "frame_id and laser_frame", self.on_tf_static)
-        self.laser_source = "parameters (waiting for /tf_static)"
-
-    def on_tf_static(self, msg) -> None:
+    def _apply_tf_pose(self, pose, chain: str) -> str | None:
+        """Track with the laser pose of ``pose`` (a /tf_static chain) from the next scan on; None when taken, else why
+        not (StaticPose)."""
         log = self.get_logger()
         try:
-            update = self.extrinsics.add(static_transforms_from_msg(msg))
-            for why in update.rejected:
-                log.warning(f"/tf_static: transform rejected: {why}")
-            if update.pose is None:
-                if self.extrinsics.pose is None:
-                    self.laser_source = f"parameters (not on /tf_static yet: {update.problem})"
-                return
-            chain = self.extrinsics.chain
-            try:
-                x, y, yaw = planar_laser_pose(update.pose)
-                config = self.config.replace(laser_x=x, laser_y=y, laser_yaw=yaw)  # validated as parameters
-            except (ExtrinsicsError, ParameterError) as exc:
-                log.warning(f"/tf_static: the laser pose {chain} ({update.pose.describe()}) is not used: {exc}; "
-                            f"keeping ({self.config.laser_x:.3f}, {self.config.laser_y:.3f}, yaw "
-                            f"{self.config.laser_yaw:.3f})")
-                self.laser_source = (f"/tf_static ({self._taken}); a newer pose was rejected: {exc}" if self._taken
-                                     else f"parameters (the /tf_static pose was rejected: {exc})")
-                return
-            self._use_config(config)
-            self._taken = chain
-            self.laser_source = f"/tf_static ({chain})"
-            log.info(f"laser pose from /tf_static ({chain}): x {x:.3f} m, y {y:.3f} m, yaw {yaw:.3f} rad (full "
-                     f"pose {update.pose.describe()}); the parameters had ({self.params_laser_pose[0]:.3f}, "
-                     f"{self.params_laser_pose[1]:.3f}, yaw {self.params_laser_pose[2]:.3f}); tracks restart")
-            d, a = laser_pose_difference((x, y, yaw), self.params_laser_pose)
-            if d > WARN_DISTANCE or a > WARN_ANGLE:
-                log.warning(f"the laser pose on /tf_static differs from laser_x, laser_y, laser_yaw by {100 * d:.1f} "
-                            f"cm and {math.degrees(a):.1f} deg: the parameters are wrong for this robot (or its URDF "
-                            "is); the /tf_static pose is used")
-        except Exception as exc:  # never die on a /tf_static message
-            log.warning(f"/tf_static message rejected: {type(exc).__name__}: {exc}", throttle_duration_sec=5.0)
+            x, y, yaw = planar_laser_pose(pose)
+            config = self.config.replace(laser_x=x, laser_y=y, laser_yaw=yaw)  # validated as parameters
+        except (ExtrinsicsError, ParameterError) as exc:
+            log.warning(f"/tf_static: the laser pose {chain} ({pose.describe()}) is not used: {exc}; "
+                        f"keeping ({self.config.laser_x:.3f}, {self.config.laser_y:.3f}, yaw "
+                        f"{self.config.laser_yaw:.3f})")
+            return str(exc)
+        self._use_config(config)
+        log.info(f"laser pose from /tf_static ({chain}): x {x:.3f} m, y {y:.3f} m, yaw {yaw:.3f} rad (full "
+                 f"pose {pose.describe()}); the parameters had ({self.params_laser_pose[0]:.3f}, "
+                 f"{self.params_laser_pose[1]:.3f}, yaw {self.params_laser_pose[2]:.3f}); tracks restart")
+        d, a = laser_pose_difference((x, y, yaw), self.params_laser_pose)
+        if d > WARN_DISTANCE or a > WARN_ANGLE:
+            log.warning(f"the laser pose on /tf_static differs from laser_x, laser_y, laser_yaw by {100 * d:.1f} "
+                        f"cm and {math.degrees(a):.1f} deg: the parameters are wrong for this robot (or its URDF "
+                        "is); the /tf_static pose is used")
+        return None
 
     def _use_config(self, config: LegTrackerConfig) -> None:
         """Track with ``config`` (another laser pose) from the next scan on: a fresh tracker on the same random
@@ -173,12 +154,11 @@ class LegTrackerNode(Node):
 
     def on_diagnostics(self) -> None:
         r = self.health.report(self._now())
-        values = [*r.values, ("laser pose source", self.laser_source),
+        values = [*r.values, ("laser pose source", "parameters" if self.tf_pose is None else self.tf_pose.source),
                   ("laser pose (x [m], y [m], yaw [rad])",
                    f"{self.config.laser_x:.3f}, {self.config.laser_y:.3f}, {self.config.laser_yaw:.3f}")]
-        if self.extrinsics is not None:
-            values += [("/tf_static messages", str(self.extrinsics.messages)),
-                       ("/tf_static transforms rejected", str(self.extrinsics.rejected))]
+        if self.tf_pose is not None:
+            values += self.tf_pose.diagnostic_values()
         st = DiagnosticStatus(name=f"{self.get_name()}: scans and tracks", hardware_id="gaitstab",
                               level=bytes([int(r.level)]), message=r.message,
                               values=[KeyValue(key=k, value=v) for k, v in values])
