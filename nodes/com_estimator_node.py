@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 import signal
 import sys
+from typing import Sequence
 
 # SIGINT while the heavy imports below still run: a clean exit (rclpy.init installs its own handler later).
 # Started by `gaitstab launch`, the launcher's start wrapper (gaitstab_ros/launch/child.py) has installed a
@@ -50,7 +51,7 @@ from gaitstab_msgs.msg import BodyKeypoints, CenterOfMass, GaitState
 from gaitstab_nodes.convert import center_of_mass_to_msg, new_session_id, stamp_ns
 from gaitstab_nodes.params import declare_config
 from gaitstab_nodes.qos import STATE_QOS
-from gaitstab_nodes.runner import StartupError, run_node
+from gaitstab_nodes.runner import Component, StartupError, run_nodes
 from gaitstab_nodes.tf_static import StaticPose
 from gaitstab_ros.com.config import NODE_NAME, PARAMS, ComEstimatorConfig, build_pipeline
 from gaitstab_ros.com.input_health import ComInputHealth
@@ -66,12 +67,12 @@ _BY_NAME = {s.name: s for s in PARAMS}
 
 
 class ComEstimatorNode(Node):
-    def __init__(self):
-        super().__init__(NODE_NAME)
+    def __init__(self, cli_args: Sequence[str] = ()):
+        super().__init__(NODE_NAME, cli_args=list(cli_args) or None)
         try:
             # the pipeline's parameters and the node's own (extrinsics_from_tf_static, camera_frame), validated by
             # their specs and the rules between them (ComEstimatorConfig's checks); all read-only
-            self.config = declare_config(self, ComEstimatorConfig)
+            self.config = declare_config(self, ComEstimatorConfig, cli_args=cli_args)
             self.values = self.config.as_dict()  # the same values by name (arrays as lists)
             self.pipeline = build_pipeline(self.config)
         except ParameterError as exc:
@@ -199,11 +200,15 @@ class ComEstimatorNode(Node):
         self.diag_pub.publish(arr)
 
 
-def main(args=None) -> int:
-    def report(node) -> None:
-        print(f"[{NODE_NAME}] counters at exit: {node.pipeline.counters.as_dict()}", file=sys.stderr, flush=True)
+def _report(node: ComEstimatorNode) -> None:
+    print(f"[{node.get_name()}] counters at exit: {node.pipeline.counters.as_dict()}", file=sys.stderr, flush=True)
 
-    return run_node(ComEstimatorNode, NODE_NAME, on_exit=report, args=args)
+
+COMPONENT = Component(NODE_NAME, ComEstimatorNode, on_exit=_report)
+
+
+def main(args=None) -> int:
+    return run_nodes([COMPONENT], args=args)
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import sys
+from typing import Sequence
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -38,7 +39,7 @@ from gaitstab_msgs.msg import GaitState
 from gaitstab_nodes.convert import gait_state_to_msg, laser_scan_from_msg, new_session_id
 from gaitstab_nodes.params import declare_config
 from gaitstab_nodes.qos import STATE_QOS
-from gaitstab_nodes.runner import StartupError, run_node
+from gaitstab_nodes.runner import Component, StartupError, run_nodes
 from gaitstab_nodes.tf_static import StaticPose
 from gaitstab_ros.extrinsics import (WARN_ANGLE, WARN_DISTANCE, ExtrinsicsError, laser_pose_difference,
                                      planar_laser_pose)
@@ -51,12 +52,12 @@ from gaitstab_ros.stamps import stamp_seconds
 
 
 class LegTrackerNode(Node):
-    def __init__(self):
-        super().__init__(NODE_NAME)
+    def __init__(self, cli_args: Sequence[str] = ()):
+        super().__init__(NODE_NAME, cli_args=list(cli_args) or None)
         try:
             # the tracker's parameters and the node's own (extrinsics_from_tf_static), validated by their specs and
             # the rules between them (LegTrackerConfig's checks); all read-only
-            self.config = declare_config(self, LegTrackerConfig)
+            self.config = declare_config(self, LegTrackerConfig, cli_args=cli_args)
         except ParameterError as exc:
             raise StartupError(str(exc)) from None
         self.params_laser_pose = (self.config.laser_x, self.config.laser_y, self.config.laser_yaw)
@@ -167,8 +168,11 @@ class LegTrackerNode(Node):
         self.diag_pub.publish(arr)
 
 
+COMPONENT = Component(NODE_NAME, LegTrackerNode)
+
+
 def main(args=None) -> int:
-    return run_node(LegTrackerNode, NODE_NAME, args=args)
+    return run_nodes([COMPONENT], args=args)
 
 
 if __name__ == "__main__":

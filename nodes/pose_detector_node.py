@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import signal
 import sys
+from typing import Sequence
 
 # SIGINT while the heavy imports below still run: a clean exit (rclpy.init installs its own handler later).
 # Started by `gaitstab launch`, the launcher's start wrapper (gaitstab_ros/launch/child.py) has installed a
@@ -32,7 +33,7 @@ from sensor_msgs.msg import Image
 from gaitstab_msgs.msg import BodyKeypoints
 from gaitstab_nodes.convert import body_keypoints_to_msg, rgb_from_msg
 from gaitstab_nodes.params import declare_parameters
-from gaitstab_nodes.runner import StartupError, run_node
+from gaitstab_nodes.runner import Component, StartupError, run_nodes
 from gaitstab_ros.com.config import DETECTOR_NODE_NAME, DETECTOR_PARAMS
 from gaitstab_ros.com.keypoints import KEYPOINT_NAMES
 from gaitstab_ros.com.mediapipe_backend import DetectorUnavailable, MediaPipeDetector
@@ -40,10 +41,10 @@ from gaitstab_ros.params import ParameterError
 
 
 class PoseDetectorNode(Node):
-    def __init__(self):
-        super().__init__(DETECTOR_NODE_NAME)
+    def __init__(self, cli_args: Sequence[str] = ()):
+        super().__init__(DETECTOR_NODE_NAME, cli_args=list(cli_args) or None)
         try:
-            v = declare_parameters(self, DETECTOR_PARAMS)
+            v = declare_parameters(self, DETECTOR_PARAMS, cli_args=cli_args)
             self.detector = MediaPipeDetector(static_image_mode=v["static_image_mode"],
                                               min_detection_confidence=v["min_detection_confidence"],
                                               min_tracking_confidence=v["min_tracking_confidence"],
@@ -77,12 +78,16 @@ class PoseDetectorNode(Node):
         self.detector.close()
 
 
-def main(args=None) -> int:
-    def report(node) -> None:
-        print(f"[{DETECTOR_NODE_NAME}] {node.frames} images, a person in {node.found}", file=sys.stderr, flush=True)
-        node.close()
+def _report(node: PoseDetectorNode) -> None:
+    print(f"[{node.get_name()}] {node.frames} images, a person in {node.found}", file=sys.stderr, flush=True)
+    node.close()
 
-    return run_node(PoseDetectorNode, DETECTOR_NODE_NAME, on_exit=report, args=args)
+
+COMPONENT = Component(DETECTOR_NODE_NAME, PoseDetectorNode, on_exit=_report)
+
+
+def main(args=None) -> int:
+    return run_nodes([COMPONENT], args=args)
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ import sys
 import time
 from collections import deque
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -29,7 +30,7 @@ from gaitstab_msgs.msg import CenterOfMass, FallRisk, GaitState
 from gaitstab_nodes.convert import com_sample_from_msg, fall_risk_to_msg, gait_sample_from_msg, markers_to_msg
 from gaitstab_nodes.params import declare_config
 from gaitstab_nodes.qos import STATE_QOS
-from gaitstab_nodes.runner import StartupError, run_node
+from gaitstab_nodes.runner import Component, StartupError, run_nodes
 from gaitstab_ros.params import ParameterError
 from gaitstab_ros.paths import models_dir
 from gaitstab_ros.stability.alarm import FallRiskMonitor
@@ -41,12 +42,12 @@ from gaitstab_ros.stability.visual import frame_visual
 
 
 class StabilityNode(Node):
-    def __init__(self):
-        super().__init__(NODE_NAME)
+    def __init__(self, cli_args: Sequence[str] = ()):
+        super().__init__(NODE_NAME, cli_args=list(cli_args) or None)
         try:
             # every parameter validated by its spec and the rules between them (StabilityConfig's checks); the
             # alarm's threshold and hysteresis may be set at run time (on_params_set), the rest are read-only
-            p = self.config = declare_config(self, StabilityConfig, on_change=self.on_params_set)
+            p = self.config = declare_config(self, StabilityConfig, cli_args=cli_args, on_change=self.on_params_set)
         except ParameterError as exc:
             raise StartupError(str(exc)) from None
         model_path = Path(p.model_file)
@@ -171,8 +172,11 @@ class StabilityNode(Node):
         self.diag_pub.publish(arr)
 
 
+COMPONENT = Component(NODE_NAME, StabilityNode)
+
+
 def main(args=None) -> int:
-    return run_node(StabilityNode, NODE_NAME, args=args)
+    return run_nodes([COMPONENT], args=args)
 
 
 if __name__ == "__main__":

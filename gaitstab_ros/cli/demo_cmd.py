@@ -1,9 +1,9 @@
 """``gaitstab demo``: the main job on the bundled default — the sample walk through the whole graph.
 
-Makes the deterministic sample bag if needed, launches ``config/graph.yaml`` with simulated time,
-replays the walk in lockstep, records the outputs, and prints the alarm timeline and the metrics against
-the bag's ground truth; writes the output bag and a figure. The graph and contract files, the output
-folder and files, and the input bag (``replay_cmd.checked_bag``) are checked before the graph starts. The
+Makes the deterministic sample bag if needed, launches ``config/graph.yaml`` with simulated time (``--compose``:
+its nodes in one process), replays the walk in lockstep, records the outputs, and prints the alarm timeline and
+the metrics against the bag's ground truth; writes the output bag and a figure. The graph and contract files, the
+output folder and files, and the input bag (``replay_cmd.checked_bag``) are checked before the graph starts. The
 graph runs in a DDS domain of its own and only its nodes' outputs are accepted, as with
 ``gaitstab replay --graph`` (``replay_cmd``): a foreign publisher or the graph stopping ends the demo with a
 one-line error.
@@ -26,6 +26,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder (default out/demo)")
     p.add_argument("--graph", type=Path, default=None, help="graph file (default config/graph.yaml)")
     p.add_argument("--contract", type=Path, default=None, help="replay contract (default config/replay.yaml)")
+    p.add_argument("--compose", action="store_true",
+                   help="run the graph's nodes in one process on one executor (a component container)")
 
 
 def _sample_is_current(path: Path, fingerprint: str) -> bool:
@@ -67,6 +69,8 @@ def run(args: argparse.Namespace) -> int:
     out = args.out
     try:
         graph = dataclasses.replace(load_graph(args.graph or config_dir() / "graph.yaml"), use_sim_time=True)
+        if args.compose:
+            graph.container()  # can it be composed? before anything starts
         contract = load_contract(args.contract or config_dir() / "replay.yaml")
     except (GraphError, ContractError) as exc:
         raise CliError(str(exc)) from None
@@ -95,10 +99,12 @@ def run(args: argparse.Namespace) -> int:
             logf.write(line + "\n")
             logf.flush()
 
-        print(f"launching {len(graph.nodes)} nodes ({', '.join(n.name for n in graph.nodes)}); logs in {logs}",
+        how = " in one process" if args.compose else ""
+        print(f"launching {len(graph.nodes)} nodes{how} ({', '.join(n.name for n in graph.nodes)}); logs in {logs}",
               flush=True)
         try:
-            with Supervisor(graph, env=dict(os.environ), log=log) as sup:  # __enter__ starts the nodes
+            # __enter__ starts the nodes
+            with Supervisor(graph, env=dict(os.environ), log=log, compose=args.compose) as sup:
                 with Replayer(contract, **graph_options(graph, sup)) as rep:
                     stats = rep.run(bag, out_bag, mode="lockstep", checked=checked)
                 if sup.poll() not in (None, 0):

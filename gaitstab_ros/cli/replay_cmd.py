@@ -8,7 +8,8 @@ the contract's inputs with their types).
 With ``--graph`` the replay runs the graph in a DDS domain of its own (``launch.domain.claim_domain``:
 ``ROS_DOMAIN_ID`` if set, else a free one; said in the output), accepts outputs only from that graph's nodes
 and ends at once, with a one-line error (exit code 2), when a foreign publisher appears on a recorded topic or
-the graph stops (:func:`graph_failure`). Exit code 1: a lockstep timeout, an input without its outputs or an
+the graph stops (:func:`graph_failure`). ``--compose`` runs that graph's nodes in one process
+(``gaitstab launch --compose``). Exit code 1: a lockstep timeout, an input without its outputs or an
 input a graph subscriber cannot have received (the summary lists them), unless ``--allow-timeouts``.
 """
 
@@ -37,6 +38,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="replay contract YAML (default: config/replay.yaml)")
     p.add_argument("--graph", type=Path, default=None,
                    help="start this graph file with use_sim_time (default: attach to a running graph)")
+    p.add_argument("--compose", action="store_true",
+                   help="with --graph: run its nodes in one process on one executor (a component container)")
     p.add_argument("--summary-json", type=Path, default=None, help="write the summary as JSON here")
     p.add_argument("--allow-timeouts", action="store_true",
                    help="exit 0 even if lockstep waits timed out or inputs were left without their outputs")
@@ -167,8 +170,12 @@ def run(args: argparse.Namespace) -> int:
 
         try:
             graph = dataclasses.replace(load_graph(args.graph), use_sim_time=True)
+            if args.compose:
+                graph.container()  # can it be composed? before anything starts
         except GraphError as exc:
             raise CliError(str(exc)) from None
+    elif args.compose:
+        raise CliError("--compose needs --graph (it says how the replay starts the graph)")
     check_outputs([("--out", args.out, "bag"), ("--summary-json", args.summary_json, "file")], [args.bag])
     checked = checked_bag(args.bag, contract)
     print(checked.line(), flush=True)
@@ -183,7 +190,7 @@ def run(args: argparse.Namespace) -> int:
 
             domain, chosen = claim_domain()  # rclpy reads it when the replayer starts, below
             print(domain_line(domain, chosen), flush=True)
-            supervisor = Supervisor(graph, env=dict(os.environ))
+            supervisor = Supervisor(graph, env=dict(os.environ), compose=args.compose)
             supervisor.start()
             options = graph_options(graph, supervisor)
         with Replayer(contract, warn=lambda line: print(line, file=sys.stderr, flush=True), **options) as replayer:

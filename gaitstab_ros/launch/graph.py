@@ -14,12 +14,16 @@ Everything is checked up front so that the launcher never starts half a graph: u
 types and ranges, ROS names, that files exist, that a module can be found (without importing it) and that a
 params file has a section for the node's fully qualified name. Every error is a :class:`GraphError` whose
 message names the file, the place and the key. Paths are relative to the graph file's folder.
+
+Composed mode (``--compose``): :meth:`Graph.container` and :meth:`Graph.container_command` describe the one process
+(``gaitstab_nodes.container``) that runs every node on one executor, each with its own ``--ros-args`` block.
 """
 
 from __future__ import annotations
 
 import importlib.machinery
 import importlib.util
+import json
 import re
 import sys
 from dataclasses import dataclass, field
@@ -29,7 +33,8 @@ from typing import Any
 from gaitstab_ros.params import (ParameterError, YamlFileError, check_params_file, no_section_message,
                                  params_section_matches, read_yaml)
 
-__all__ = ["Graph", "GraphError", "NodeSpec", "load_graph", "parse_graph", "params_section_matches"]
+__all__ = ["CONTAINER_MODULE", "CONTAINER_NAME", "Graph", "GraphError", "NodeSpec", "load_graph", "parse_graph",
+           "params_section_matches"]
 
 _NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")  # a ROS node name / namespace token
 _MODULE_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*")
@@ -37,6 +42,9 @@ _TOPIC_RE = re.compile(r"~?/?[A-Za-z_{~][A-Za-z0-9_{}/~]*")  # loose: a relative
 _ENV_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 _GRAPH_KEYS = {"name", "namespace", "use_sim_time"}
+# composed mode: the one process that runs every node (nodes/container.py), and its name in the launcher's logs
+CONTAINER_MODULE = "gaitstab_nodes.container"
+CONTAINER_NAME = "container"
 _NODE_KEYS = {
     "name", "module", "executable", "params", "remap", "args", "required", "respawn",
     "respawn_delay", "respawn_max_delay", "max_respawns", "env",
@@ -86,20 +94,61 @@ class Graph:
         """The node's fully qualified ROS name, e.g. ``/rollator/leg_tracker``."""
         return f"{self.namespace}/{node.name}"
 
+    def ros_args(self, node: NodeSpec) -> list[str]:
+        """The node's ``--ros-args`` block: its name and the graph's namespace, its params file, ``use_sim_time``
+        and its remaps (the process's arguments, or in composed mode the node's own ``cli_args``)."""
+        args = ["--ros-args", "-r", f"__node:={node.name}"]
+        if self.namespace:
+            args += ["-r", f"__ns:={self.namespace}"]
+        if node.params is not None:
+            args += ["--params-file", str(node.params)]
+        args += ["-p", f"use_sim_time:={'true' if self.use_sim_time else 'false'}"]
+        for src, dst in node.remap.items():
+            args += ["-r", f"{src}:={dst}"]
+        return args
+
     def command(self, node: NodeSpec, python: str | None = None) -> list[str]:
         """The child's argv: ``python -m module | script``, extra args, then the ``--ros-args`` block."""
         cmd = [python or sys.executable]
         cmd += ["-m", node.module] if node.module else [str(node.executable)]
-        cmd += list(node.args)
-        cmd += ["--ros-args", "-r", f"__node:={node.name}"]
-        if self.namespace:
-            cmd += ["-r", f"__ns:={self.namespace}"]
-        if node.params is not None:
-            cmd += ["--params-file", str(node.params)]
-        cmd += ["-p", f"use_sim_time:={'true' if self.use_sim_time else 'false'}"]
-        for src, dst in node.remap.items():
-            cmd += ["-r", f"{src}:={dst}"]
-        return cmd
+        return cmd + list(node.args) + self.ros_args(node)
+
+    # -- composed mode: every node in one process ---------------------------------------------------------
+    def container(self) -> NodeSpec:
+        """The one process of composed mode (``gaitstab launch --compose``), as the launcher supervises it.
+
+        Every node must be a ``module`` with no ``args`` (they would be its process's command line), and nodes
+        may not set one environment variable to different values; otherwise :class:`GraphError`. The container
+        is required if any node is. A node that dies takes the others with it, so the container is respawned
+        only if every node has ``respawn: true``, then with the longest ``respawn_delay`` and
+        ``respawn_max_delay`` and the fewest ``max_respawns`` of them; a restart restarts every node."""
+        where = str(self.path) if self.path else "graph"
+        env: dict[str, str] = {}
+        for node in self.nodes:
+            if node.module is None:
+                raise GraphError(f"{where}: node '{node.name}': an 'executable' node cannot be composed (only 'module' "
+                                 "nodes run in the one process of --compose); run this graph without --compose")
+            if node.args:
+                raise GraphError(f"{where}: node '{node.name}': 'args' cannot be given to a composed node (they are "
+                                 "a process's command line); run this graph without --compose")
+            for var, value in node.env.items():
+                if env.setdefault(var, value) != value:
+                    raise GraphError(f"{where}: node '{node.name}': 'env' sets {var}={value!r}, another node "
+                                     f"{var}={env[var]!r}: composed nodes share one process's environment")
+        respawn = all(n.respawn for n in self.nodes)
+        return NodeSpec(
+            name=CONTAINER_NAME, module=CONTAINER_MODULE, required=any(n.required for n in self.nodes),
+            respawn=respawn, respawn_delay=max(n.respawn_delay for n in self.nodes),
+            respawn_max_delay=max(n.respawn_max_delay for n in self.nodes),
+            max_respawns=min(n.max_respawns for n in self.nodes), env=env)
+
+    def container_command(self, python: str | None = None) -> list[str]:
+        """The container's argv: ``python -m gaitstab_nodes.container NODES_JSON``, the nodes in graph order, each
+        with its module, whether it is required and its own ``--ros-args`` block (no ROS arguments for the
+        process, so one node's parameters and remaps never reach another)."""
+        nodes = [{"name": n.name, "module": n.module, "required": n.required, "ros_args": self.ros_args(n)}
+                 for n in self.nodes]
+        return [python or sys.executable, "-m", CONTAINER_MODULE, json.dumps(nodes)]
 
 
 def _read_yaml(path: Path, what: str, where: str) -> Any:

@@ -9,6 +9,10 @@ owns the processes - it starts them, notices deaths, respawns, and performs the 
 signal handler. The launcher's own lines are prefixed ``[gaitstab-launch]``, which no node can be called
 (``-`` is not allowed in ROS names).
 
+Composed mode (``compose=True``): one child, the container of :meth:`Graph.container
+<gaitstab_ros.launch.graph.Graph.container>` (``gaitstab_nodes.container``), runs every node of the graph in one
+process; it is supervised, logged, respawned and stopped like a node (a respawn restarts every node).
+
 Lifetime: every node runs as ``python child.py LAUNCHER_PID <its command>`` (:mod:`.child`, in this
 folder), which sets the node's parent-death signal to SIGTERM before any of its code runs, so the nodes stop
 when the launcher dies, even by ``kill -9``. The kernel sends that signal when the *thread* that forked the
@@ -101,18 +105,24 @@ class Supervisor:
 
     Exit code (:meth:`poll`, :meth:`stop`, :meth:`run_until_stopped`): 0 after a requested stop, 1 when a
     required node died for good, and when every node has exited by itself, 0 if all exited with code 0.
+
+    ``compose``: run every node in one process (:meth:`Graph.container`; GraphError here if the graph cannot be
+    composed); :meth:`pids` and :meth:`exit_codes` then name that process (``container``), :meth:`restarts` gives
+    its restarts for every node of the graph.
     """
 
     def __init__(self, graph: Graph, *, env: Mapping[str, str] | None = None,
                  log: Callable[[str], None] | None = None, stable_after: float = 10.0,
-                 stop_timeout: float = 5.0, python: str | None = None):
+                 stop_timeout: float = 5.0, python: str | None = None, compose: bool = False):
         self.graph = graph
+        self.compose = compose
         self._env = dict(os.environ if env is None else env)
         self._log = log if log is not None else (lambda line: print(line, flush=True))
         self._stable_after = stable_after
         self._stop_timeout = stop_timeout
         self._python = python
-        self._children = [_Child(s, Backoff(s.respawn_delay, s.respawn_max_delay)) for s in graph.nodes]
+        specs = [graph.container()] if compose else graph.nodes
+        self._children = [_Child(s, Backoff(s.respawn_delay, s.respawn_max_delay)) for s in specs]
         self._lock = threading.Lock()  # guards _Child.proc for pids()
         self._log_lock = threading.Lock()
         self._monitor: threading.Thread | None = None
@@ -132,7 +142,8 @@ class Supervisor:
         if self._monitor is not None:
             raise RuntimeError("Supervisor.start() called twice")
         where = f" from {self.graph.path}" if self.graph.path else ""
-        self._emit(f"[{LAUNCHER}] launching graph '{self.graph.name}' ({len(self._children)} nodes){where}")
+        count = f"{len(self.graph.nodes)} nodes in one process" if self.compose else f"{len(self._children)} nodes"
+        self._emit(f"[{LAUNCHER}] launching graph '{self.graph.name}' ({count}){where}")
         self._monitor = threading.Thread(target=self._run_monitor, name="gaitstab-launch-monitor", daemon=True)
         _RUNNING.add(self)
         self._monitor.start()
@@ -150,7 +161,9 @@ class Supervisor:
                     if c.proc is not None and c.proc.returncode is None}
 
     def restarts(self) -> dict[str, int]:
-        """Node name -> how many times it has been respawned."""
+        """Node name -> how many times it has been respawned (composed: the container's restarts, for each)."""
+        if self.compose:
+            return {n.name: self._children[0].restarts for n in self.graph.nodes}
         return {c.spec.name: c.restarts for c in self._children}
 
     def exit_codes(self) -> dict[str, list[int]]:
@@ -220,7 +233,8 @@ class Supervisor:
     def _spawn(self, child: _Child, first: bool = False) -> None:
         """Fork ``child``'s node; only from the monitor thread (its death is the nodes' parent death)."""
         spec = child.spec
-        cmd = self.graph.command(spec, python=self._python)
+        cmd = (self.graph.container_command(python=self._python) if self.compose
+               else self.graph.command(spec, python=self._python))
         env = {**self._env, "PYTHONUNBUFFERED": "1", **spec.env}
         child.respawn_at = None
         try:
@@ -377,10 +391,11 @@ class Supervisor:
 
 
 def run_graph(graph: Graph, *, env: Mapping[str, str] | None = None, log: Callable[[str], None] | None = None,
-              stop_timeout: float = 5.0, handle_signals: bool = True) -> int:
+              stop_timeout: float = 5.0, handle_signals: bool = True, compose: bool = False) -> int:
     """Run ``graph`` until SIGINT/SIGTERM/SIGHUP or a required node's death; returns the exit code.
-    A second signal kills what is left at once. Signal handlers are installed only in the main thread."""
-    sup = Supervisor(graph, env=env, log=log, stop_timeout=stop_timeout)
+    A second signal kills what is left at once. Signal handlers are installed only in the main thread.
+    ``compose``: every node in one process (:class:`Supervisor`)."""
+    sup = Supervisor(graph, env=env, log=log, stop_timeout=stop_timeout, compose=compose)
     signals = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
     previous = {}
 

@@ -121,6 +121,6 @@ def test_a_running_node_loads_no_bag_library_and_no_lab(node):
 
 
 def test_nodes_folder_holds_nodes_and_their_helpers_only():
-    helpers = {"__init__", "convert", "params", "qos", "runner", "tf_static"}
+    helpers = {"__init__", "container", "convert", "params", "qos", "runner", "tf_static"}
     for path in (ROOT / "nodes").glob("*.py"):
         assert path.stem.endswith("_node") or path.stem in helpers, f"{path.name} is not a node or a node helper"
