@@ -6,9 +6,9 @@
     threads: 1
     # the alarm: chosen by `gaitstab train` on the validation split (the last 20 % of every training session;
     # models/stability_fc_lstm.json, "alarm"), never on test data
-    on_threshold: 0.15
-    off_threshold: 0.15
-    min_off_frames: 8
+    on_threshold: 0.3
+    off_threshold: 0.1
+    min_off_frames: 16
     min_on_frames: 1
     warmup_frames: 40
     max_input_age: 0.25

@@ -46,7 +46,10 @@ ROWS = {
               "+ horizon 1.0 s": {}}),
     "balanced": (dict(drop_beyond=None, use_age=True, prior_correction=True, tune_alarm=True), "balanced",
                  {"(variant) class weights balanced + prior correction, alarm tuned on validation": {}}),
+    "nobos": (dict(use_bos=False), "sqrt",
+              {"shipped configuration without the bos_excess input (a constant 0)": {}}),
 }
+METHODS = ("Rule-based", "SVM", "LSTM", "FC1+FC2+LSTM")
 KEYS = ("auc", "f_score")
 EVENTS = ("episodes_alarmed", "episodes", "episode_recall", "mean_delay_s", "false_alarms_per_min",
           "nuisance_stops_per_min", "unknown_share_of_safe")
@@ -111,13 +114,15 @@ def ablation(args) -> dict:
 def heldout(args) -> dict:
     train = [s for d in args.train_data for s in load_dataset(d)]
     test_sessions = load_dataset(args.test_data)
-    cfg = ExperimentConfig()
+    cfg = ExperimentConfig(use_bos=not args.no_bos)
     sp = split_for_training(train, cfg, np.random.default_rng(cfg.seed))
     fold = Fold("held-out", sp.train, sp.val, [variant(s, cfg) for s in test_sessions], sp.standardizer, sp.train_aug)
     out, rows = {}, {}
     for name, fn in (("Rule-based", lambda: run_rule_fold(fold, cfg)), ("SVM", lambda: run_svm_fold(fold, cfg)),
                      ("LSTM", lambda: run_nn_fold(fold, ARCHITECTURES[PLAIN_LSTM], cfg, progress=False)[0]),
                      ("FC1+FC2+LSTM", lambda: run_nn_fold(fold, ARCHITECTURES[CHOSEN], cfg, progress=False)[0])):
+        if name not in args.methods:
+            continue
         t0 = time.monotonic()
         summary = _summarise({"held-out": fn()})
         out[name] = summary
@@ -140,6 +145,9 @@ def main() -> int:
                    default=[ROOT / "data" / "default", ROOT / "data" / "cohort-seed100", ROOT / "data" / "cohort-seed200",
                             ROOT / "data" / "healthy-seed400"])
     h.add_argument("--test-data", type=Path, default=ROOT / "data" / "cohort-seed300")
+    h.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS),
+                   help="run only these methods (e.g. two processes side by side)")
+    h.add_argument("--no-bos", action="store_true", help="the ablation without the bos_excess input (a constant 0)")
     for p in (a, h):
         p.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()

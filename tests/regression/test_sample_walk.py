@@ -57,9 +57,6 @@ def test_metric_floors(replayed):
     assert ev["false_alarms_per_min"] <= doc["ceilings"]["false_alarms_per_min"]
 
 
-@pytest.mark.xfail(strict=True, reason="issue 14 target not met (17 Dec): the shipped model, trained with healthy "
-                   "walkers so that real healthy walking raises no alarm, alarms 3 of the sample walk's 5 episodes "
-                   "(docs/results.md); strict: this fails once the target is met, so the mark must then go")
 def test_the_alarm_catches_the_episodes(replayed):
     """Issue 14's target, not a regenerated number: at least 80 % of the Fall Risk episodes alarmed."""
     bag, out, _ = replayed

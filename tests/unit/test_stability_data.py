@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from gaitstab_ros.stability.features import COM_AGE_CAP, FEATURES, N_FEATURES
+from gaitstab_ros.stability.features import COM_AGE_CAP, N_RAW, RAW_FEATURES
 import pytest
 
 from gaitstab_ros.sim.profiles import make_subject
@@ -27,11 +27,11 @@ def session(tmp_path_factory):
 
 def test_one_row_per_scan_with_estimates_and_truth(session):
     s = session
-    assert s.n > 350 and s.features.shape == (s.n, N_FEATURES)
+    assert s.n > 350 and s.features.shape == (s.n, N_RAW)
     assert np.all(np.diff(s.stamps) > 0)
     assert s.valid.mean() > 0.8  # camera gaps stay in the window (the CoM age says how old the CoM is)
     assert np.all(s.com_ok <= s.valid) and s.com_ok.mean() > 0.5
-    age = s.features[s.valid, FEATURES.index("com_age")]
+    age = s.features[s.valid, RAW_FEATURES.index("com_age")]
     assert np.all((age >= 0) & (age <= COM_AGE_CAP)) and age.max() > 0.05  # missed detections
     # answered frames are those within the horizon
     assert np.all(age[s.com_ok[s.valid]] <= 0.5 + 1e-9)

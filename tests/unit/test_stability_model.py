@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from gaitstab_ros.stability.artifact import ModelFileError, load_bundle, save_bundle
-from gaitstab_ros.stability.features import IGNORE_LABEL, N_FEATURES, Standardizer, make_clips
+from gaitstab_ros.stability.features import IGNORE_LABEL, N_FEATURES, N_RAW, BosModel, Standardizer, make_clips
 from gaitstab_ros.stability.inference import StreamingPredictor, TorchWindowedPredictor, WindowedPredictor
 from gaitstab_ros.stability.model import ModelConfig, build_model
 from gaitstab_ros.lab.stability.train import TrainConfig, predict_clips, predict_sequence, train_model
@@ -37,12 +37,20 @@ def test_paper_architecture_sizes():
     assert m.encoder[3].p == pytest.approx(0.7)
 
 
-def _separable(n_seq=40, length=120, seed=0):
-    """Label 1 whenever feature 0 (a smooth random walk) is above 0: learnable per frame."""
+def _raw_rows(rng, n, scale=1.0):
+    """Random raw feature rows (n, N_RAW) with a valid gait phase (0..3) in the phase column."""
+    x = rng.normal(size=(n, N_RAW)) * scale
+    x[:, 6] = rng.integers(0, 4, n)
+    return x
+
+
+def _separable(n_seq=40, length=120, seed=0, width=N_RAW):
+    """Label 1 whenever feature 0 (a smooth random walk) is above 0: learnable per frame. ``width``: N_RAW
+    for raw rows, N_FEATURES for network inputs."""
     rng = np.random.default_rng(seed)
     xs, ys = [], []
     for _ in range(n_seq):
-        x = rng.normal(size=(length, N_FEATURES)) * 0.3
+        x = rng.normal(size=(length, width)) * 0.3
         x[:, 0] = np.cumsum(rng.normal(size=length)) * 0.3
         xs.append(x)
         ys.append((x[:, 0] > 0).astype(int))
@@ -66,7 +74,7 @@ def test_short_runs_give_one_padded_clip_from_min_length():
 def test_padded_steps_carry_no_label():
     """Padded steps are left out of the loss (finite on clips that are mostly padding); giving them a label
     instead changes the training. (Their zero features still enter the batch-norm statistics in training.)"""
-    xs, ys = _separable(n_seq=12, length=30)
+    xs, ys = _separable(n_seq=12, length=30, width=N_FEATURES)
     clips = [make_clips(a, b, 40, 10, min_length=20) for a, b in zip(xs, ys)]
     x = np.concatenate([c[0] for c in clips])
     y = np.concatenate([c[1] for c in clips])
@@ -80,7 +88,7 @@ def test_padded_steps_carry_no_label():
 
 def test_training_learns_a_separable_problem():
     xs, ys = _separable()
-    std = Standardizer.fit(np.concatenate(xs))
+    std = Standardizer.fit(np.concatenate(xs), BosModel(enabled=False))
     clips = [make_clips(std.transform(x), y, 40, 20) for x, y in zip(xs, ys)]
     x = np.concatenate([c[0] for c in clips])
     y = np.concatenate([c[1] for c in clips])
@@ -132,7 +140,7 @@ def test_windowed_predictors_equal_the_model_on_windows(tmp_path, cfg, predictor
     save_bundle(tmp_path, "m", model, cfg, std, 20, {})
     bundle = load_bundle(tmp_path / "m.json")
     rng = np.random.default_rng(0)
-    seq = rng.normal(size=(75, N_FEATURES)) * 4
+    seq = _raw_rows(rng, 75, 4.0)
     wp = predictor(bundle)
     online = np.array([wp.step(r) for r in seq[:50]])
     assert wp.frames == 20
@@ -149,7 +157,7 @@ def test_windowed_predictors_equal_the_model_on_windows(tmp_path, cfg, predictor
 def test_streaming_predictor_equals_the_model_until_the_window_is_full(tmp_path):
     bundle = load_bundle(_bundle(tmp_path))
     rng = np.random.default_rng(0)
-    seq = rng.normal(size=(60, N_FEATURES))
+    seq = _raw_rows(rng, 60)
     offline = predict_sequence(bundle.model, bundle.standardizer.transform(seq), bundle.window)
     sp = StreamingPredictor(bundle)
     stream = np.array([sp.step(r) for r in seq])

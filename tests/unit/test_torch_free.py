@@ -13,7 +13,7 @@ import pytest
 
 from gaitstab_ros.stability.artifact import (CHECKSUMS, ModelFileError, load_bundle, read_arrays, save_bundle,
                                             write_arrays, write_card)
-from gaitstab_ros.stability.features import N_FEATURES, Standardizer
+from gaitstab_ros.stability.features import N_FEATURES, N_RAW, Standardizer
 from gaitstab_ros.stability.model import ModelConfig, parameter_shapes
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -32,7 +32,8 @@ from gaitstab_ros.stability.artifact import load_bundle
 from gaitstab_ros.stability.inference import make_predictor
 bundle = load_bundle({str(CARD)!r})
 p = make_predictor(bundle, "windowed", 1)
-x = bundle.standardizer.mean
+x = bundle.standardizer.mean[:-1].copy()  # a raw row (bos_excess is derived from it)
+x[6] = 1.0  # a gait phase
 print([p.step(x) for _ in range(3)][-1])
 print("torch" in sys.modules, sorted(m for m in sys.modules if m.split(".")[0] == "torch")[:5])
 """
@@ -74,8 +75,9 @@ def test_shipped_arrays_are_the_trained_weights_and_give_the_same_probabilities(
     # a walk around the normalisation mean (smooth, a few std wide), longer than the window
     rng = np.random.default_rng(3)
     std = bundle.standardizer
-    walk = np.cumsum(rng.normal(size=(260, N_FEATURES)) * 0.25, axis=0)
-    seq = std.mean + std.std * (walk - walk.mean(0))
+    walk = np.cumsum(rng.normal(size=(260, N_RAW)) * 0.25, axis=0)
+    seq = std.mean[:N_RAW] + std.std[:N_RAW] * (walk - walk.mean(0))  # raw rows; bos_excess is derived from them
+    seq[:, 6] = np.clip(np.rint(seq[:, 6]), 0, 3)  # a gait phase
     reference = predict_sequence(model, std.transform(seq), bundle.window)  # torch, from the .pt
     wp = WindowedPredictor(bundle)  # numpy, from the .npz
     online = np.array([wp.step(r) for r in seq])

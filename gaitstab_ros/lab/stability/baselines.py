@@ -11,51 +11,27 @@ labels only — no probabilities, hence no AUC.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from gaitstab_ros.gait.margins import (LabelThresholds, base_of_support_batch, label_frames,
-                                            signed_distance_batch)
+from gaitstab_ros.stability.estimated_bos import TibiaFootOffsets, margins_from_inputs
+from gaitstab_ros.gait.margins import LabelThresholds, label_frames
+
+from gaitstab_ros.stability.features import BosModel
+
+__all__ = ["SvmBaseline", "TibiaFootOffsets", "fit_bos_model", "margins_from_inputs", "rule_based_labels"]
 
 
-@dataclass(frozen=True)
-class TibiaFootOffsets:
-    """Mean foot-centre position relative to the tibia point at scan height, per side [m] (base_link)."""
-
-    left: tuple[float, float] = (0.0, 0.0)
-    right: tuple[float, float] = (0.0, 0.0)
-
-    @staticmethod
-    def fit(left_tibia, right_tibia, left_foot, right_foot) -> "TibiaFootOffsets":
-        """Fit from aligned training arrays (n, 2); frames with any NaN are skipped."""
-        def mean_offset(t, f):
-            d = np.asarray(f, float) - np.asarray(t, float)
-            ok = np.all(np.isfinite(d), axis=1)
-            if not ok.any():
-                raise ValueError("no finite tibia/foot pairs to fit offsets from")
-            return tuple(float(v) for v in np.median(d[ok], axis=0))
-
-        return TibiaFootOffsets(mean_offset(left_tibia, left_foot), mean_offset(right_tibia, right_foot))
-
-
-def margins_from_inputs(com_xy, left_xy, right_xy, phase, foot_length: float, foot_width: float,
-                        offsets: TibiaFootOffsets = TibiaFootOffsets(), left_heading=None,
-                        right_heading=None) -> np.ndarray:
-    """Signed CoM–BoS distance per frame [m] from per-frame arrays; NaN where an input is not finite."""
-    com = np.asarray(com_xy, float)
-    lf = np.asarray(left_xy, float) + np.asarray(offsets.left)
-    rf = np.asarray(right_xy, float) + np.asarray(offsets.right)
-    phase = np.asarray(phase)
-    ok = np.all(np.isfinite(com), 1) & np.all(np.isfinite(lf), 1) & np.all(np.isfinite(rf), 1)
-    ok &= np.isin(phase, (0, 1, 2, 3))
-    out = np.full(len(com), np.nan)
-    if ok.any():
-        lh = None if left_heading is None else np.asarray(left_heading, float)[ok]
-        rh = None if right_heading is None else np.asarray(right_heading, float)[ok]
-        polys = base_of_support_batch(phase[ok], lf[ok], rf[ok], foot_length, foot_width, lh, rh)
-        out[ok] = signed_distance_batch(com[ok], polys)
-    return out
+def fit_bos_model(sessions, thresholds: LabelThresholds = LabelThresholds()) -> BosModel:
+    """The estimated-BoS geometry of training ``sessions`` (``SessionData``): tibia-to-foot offsets from their
+    ground-truth shanks and feet, mean foot size, and the labelling thresholds. Used by the rule-based
+    baseline and, as ``bos_excess``, by the networks' inputs."""
+    tib_l = np.concatenate([s.gt_legs[:, :2] for s in sessions])
+    tib_r = np.concatenate([s.gt_legs[:, 2:] for s in sessions])
+    foot_l = np.concatenate([s.gt_feet[:, :2] for s in sessions])
+    foot_r = np.concatenate([s.gt_feet[:, 2:] for s in sessions])
+    return BosModel.fit(TibiaFootOffsets.fit(tib_l, tib_r, foot_l, foot_r),
+                        float(np.mean([s.foot_length for s in sessions])),
+                        float(np.mean([s.foot_width for s in sessions])), thresholds)
 
 
 def rule_based_labels(com_xy, left_xy, right_xy, phase, foot_length: float, foot_width: float,

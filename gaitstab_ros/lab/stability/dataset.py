@@ -30,7 +30,7 @@ from gaitstab_ros.legs.estimate import TrackStatus
 from gaitstab_ros.legs.tracker import LegTracker
 from gaitstab_ros.paths import config_dir
 from gaitstab_ros.stability.alarm import MonitorConfig
-from gaitstab_ros.stability.features import N_FEATURES, feature_vector
+from gaitstab_ros.stability.features import N_RAW, feature_vector
 from gaitstab_ros.lab.stability.session_data import SessionData
 
 SCAN, KEYPOINTS, DEPTH, DEPTH_INFO = "/scan", "/body_keypoints", "/camera/depth/image_raw", "/camera/depth/camera_info"
@@ -78,7 +78,7 @@ def build_session(bag: Path, leg_cfg: LegTrackerConfig, com_values: dict, manife
     if not keys:
         raise ValueError(f"{bag}: no scan has ground truth ({', '.join((GT_GAIT, GT_COM, GT_MARGIN, GT_FEET))})")
     n = len(keys)
-    feats = np.full((n, N_FEATURES), np.nan)
+    feats = np.full((n, N_RAW), np.nan)
     valid = np.zeros(n, bool)
     com_ok = np.zeros(n, bool)
     max_age_ns = int(round(max_input_age * 1e9))

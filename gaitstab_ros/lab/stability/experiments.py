@@ -23,12 +23,12 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from gaitstab_ros.lab.stability.augment import AugmentConfig, augment_session
-from gaitstab_ros.lab.stability.baselines import SvmBaseline, TibiaFootOffsets, rule_based_labels
+from gaitstab_ros.lab.stability.baselines import SvmBaseline, TibiaFootOffsets, fit_bos_model, rule_based_labels
 from gaitstab_ros.stability.features import Standardizer, make_clips
 from gaitstab_ros.gait.margins import LabelThresholds
 from gaitstab_ros.stability.alarm import MonitorConfig
 from gaitstab_ros.lab.stability.decisions import EventCounts, node_states
-from gaitstab_ros.stability.features import FEATURES
+from gaitstab_ros.stability.features import N_FEATURES, RAW_FEATURES
 from gaitstab_ros.lab.stability.metrics import auc, calibration, frame_metrics, roc_curve
 from gaitstab_ros.stability.model import ModelConfig
 from gaitstab_ros.lab.stability.session_data import SessionData, valid_runs
@@ -68,6 +68,8 @@ class ExperimentConfig:
     # correction, no tuning): frames whose CoM is older than ``drop_beyond`` [s] break the window, as before
     drop_beyond: float | None = None
     use_age: bool = True
+    # the estimated CoM-BoS margin as an input (features.py ``bos_excess``); False: a constant 0 (ablation)
+    use_bos: bool = True
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -100,7 +102,8 @@ def split_for_training(sessions: list[SessionData], cfg: ExperimentConfig, rng: 
         cut = int(round(s.n * (1.0 - cfg.val_fraction)))
         train.append(s.slice(slice(0, cut)))
         val.append(s.slice(slice(cut, s.n)))
-    std = Standardizer.fit(np.concatenate([s.features[s.valid] for s in train]))
+    bos = replace(fit_bos_model(train, cfg.thresholds), enabled=cfg.use_bos)
+    std = Standardizer.fit(np.concatenate([s.features[s.valid] for s in train]), bos)
     aug = list(train)
     for s in train:
         for _ in range(cfg.augment.copies):
@@ -108,7 +111,7 @@ def split_for_training(sessions: list[SessionData], cfg: ExperimentConfig, rng: 
     return TrainingSplit(train, val, std, aug)
 
 
-AGE = FEATURES.index("com_age")
+AGE = RAW_FEATURES.index("com_age")  # a column of the sessions' raw rows
 
 
 def variant(s: SessionData, cfg: ExperimentConfig) -> SessionData:
@@ -148,7 +151,7 @@ def _clips(sessions: list[SessionData], std: Standardizer, window: int, stride: 
             xs.append(cx)
             ys.append(cy)
     if not xs:
-        return np.zeros((0, window, len(FEATURES)), np.float32), np.zeros((0, window), np.int64)
+        return np.zeros((0, window, N_FEATURES), np.float32), np.zeros((0, window), np.int64)
     return np.concatenate(xs), np.concatenate(ys)
 
 
@@ -332,13 +335,9 @@ def run_svm_fold(fold: Fold, cfg: ExperimentConfig) -> dict:
 
 
 def run_rule_fold(fold: Fold, cfg: ExperimentConfig) -> dict:
-    tib_l = np.concatenate([s.gt_legs[:, :2] for s in fold.train])
-    tib_r = np.concatenate([s.gt_legs[:, 2:] for s in fold.train])
-    foot_l = np.concatenate([s.gt_feet[:, :2] for s in fold.train])
-    foot_r = np.concatenate([s.gt_feet[:, 2:] for s in fold.train])
-    offsets = TibiaFootOffsets.fit(tib_l, tib_r, foot_l, foot_r)
-    foot_length = float(np.mean([s.foot_length for s in fold.train]))
-    foot_width = float(np.mean([s.foot_width for s in fold.train]))
+    bos = fit_bos_model(fold.train, cfg.thresholds)
+    offsets = TibiaFootOffsets(bos.left_offset, bos.right_offset)
+    foot_length, foot_width = bos.foot_length, bos.foot_width
     preds = []
     for s in fold.test:
         f = s.features

@@ -79,7 +79,7 @@ def retune_alarm(sessions: list[SessionData], out: Path, cfg: ExperimentConfig) 
     bundle = load_bundle(card)
     fold = split_for_training(sessions, cfg, np.random.default_rng(cfg.seed))
     if not np.allclose(fold.standardizer.mean, bundle.standardizer.mean) or not np.allclose(
-            fold.standardizer.std, bundle.standardizer.std):
+            fold.standardizer.std, bundle.standardizer.std) or fold.standardizer.bos != bundle.standardizer.bos:
         raise ValueError(f"{card} was not trained on these sessions (normalisation differs): train it again")
     alarm, val_events = tune_alarm(fold.val, _predict_sessions(bundle.model, fold.standardizer, fold.val, bundle.window),
                                    cfg.monitor)
