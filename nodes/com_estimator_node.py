@@ -11,6 +11,13 @@ file only converts messages (``gaitstab_nodes.convert``) and never dies on input
 cannot be used is counted and logged (throttled). Parameters: ``gaitstab_ros.com.config.PARAMS``
 (``config/com_estimator.yaml``); a bad one stops start-up with a message (exit code 2).
 
+Publishes ``~/consumed`` (std_msgs/Header; reliable, transient local, keep last 100): one per camera message
+(camera_info, depth image, body_keypoints) it has taken and fed to the pipeline, used or rejected as bad data,
+after feeding it: the message's ``header.stamp`` and, in ``frame_id``, the resolved topic it came on. A lockstep
+replay waits for these before it publishes the next scan (``config/replay.yaml``, ``ack``), so a gait_state can
+never be served before a camera message that preceded it. Always on: about 7 us per message, no traffic when
+nobody subscribes.
+
 Publishes ``diagnostics`` (diagnostic_msgs/DiagnosticArray, status "com_estimator: inputs") every
 ``diagnostics_period``: per input stream (gait_state, depth images, body_keypoints) the inputs received, dropped
 (gaps in their stamps) and late (older than ``max_input_delay`` on the node clock when the callback starts), as
@@ -46,11 +53,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Header
 
 from gaitstab_msgs.msg import BodyKeypoints, CenterOfMass, GaitState
 from gaitstab_nodes.convert import center_of_mass_to_msg, new_session_id, stamp_ns
 from gaitstab_nodes.params import declare_config
-from gaitstab_nodes.qos import STATE_QOS
+from gaitstab_nodes.qos import ACK_QOS, STATE_QOS
 from gaitstab_nodes.runner import Component, StartupError, run_nodes
 from gaitstab_nodes.tf_static import StaticPose
 from gaitstab_ros.com.config import NODE_NAME, PARAMS, ComEstimatorConfig, build_pipeline
@@ -82,11 +90,16 @@ class ComEstimatorNode(Node):
         self.pub = self.create_publisher(CenterOfMass, "com_state", STATE_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.health = ComInputHealth(self.values["max_input_delay"], stale_after=self.values["prediction_horizon"])
+        self.consumed_pub = self.create_publisher(Header, "~/consumed", ACK_QOS)
         # camera subscriptions first: when several callbacks are ready at once, rclpy serves them in this order,
-        # so a detection is fused before the gait_state that follows it
-        self.create_subscription(CameraInfo, "camera/depth/camera_info", self.on_camera_info, qos_profile_sensor_data)
-        self.create_subscription(Image, "camera/depth/image_raw", self.on_depth, qos_profile_sensor_data)
-        self.create_subscription(BodyKeypoints, "body_keypoints", self.on_keypoints, qos_profile_sensor_data)
+        # so a detection is fused before the gait_state that follows it (usually: the wait set may report the
+        # gait_state alone; a lockstep replay therefore waits for ~/consumed)
+        self._topic_of = {  # input -> its resolved topic name (remaps applied), the frame_id of its acks
+            kind: self.create_subscription(cls, topic, cb, qos_profile_sensor_data).topic_name
+            for kind, cls, topic, cb in ((CameraInput.CAMERA_INFO, CameraInfo, "camera/depth/camera_info",
+                                          self.on_camera_info),
+                                         (CameraInput.DEPTH, Image, "camera/depth/image_raw", self.on_depth),
+                                         (CameraInput.KEYPOINTS, BodyKeypoints, "body_keypoints", self.on_keypoints))}
         self.create_subscription(GaitState, "gait_state", self.on_gait_state, STATE_QOS)
         self.create_timer(self.values["diagnostics_period"], self.on_diagnostics)
         self.tf_pose: StaticPose | None = None  # the camera pose from /tf_static, when asked for
@@ -159,7 +172,8 @@ class ComEstimatorNode(Node):
 
     def _feed(self, kind: CameraInput, msg) -> None:
         """One camera message into the pipeline (:func:`gaitstab_ros.messages.camera.feed`, the offline tools'
-        path too); a malformed one (counted by the feed) or anything else that goes wrong is logged, throttled."""
+        path too), then acknowledged on ``~/consumed``; a malformed one (counted by the feed) or anything else that
+        goes wrong is logged, throttled, and acknowledged all the same (it was consumed)."""
         try:
             error = feed(self.pipeline, kind, msg).error
         except Exception as exc:  # noqa: BLE001 - last resort: never die on input data (counted as bad input)
@@ -167,6 +181,11 @@ class ComEstimatorNode(Node):
             error = exc
         if error is not None:
             self._warn(self._FED_WHAT[kind], error)
+        self._acknowledge(kind, msg)
+
+    def _acknowledge(self, kind: CameraInput, msg) -> None:
+        """``~/consumed``: the consumed message's stamp, and in frame_id the topic it came on."""
+        self.consumed_pub.publish(Header(stamp=msg.header.stamp, frame_id=self._topic_of[kind]))
 
     def on_gait_state(self, msg: GaitState) -> None:
         self._timed("gait_state", msg)

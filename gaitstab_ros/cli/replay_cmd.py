@@ -9,8 +9,9 @@ With ``--graph`` the replay runs the graph in a DDS domain of its own (``launch.
 ``ROS_DOMAIN_ID`` if set, else a free one; said in the output), accepts outputs only from that graph's nodes
 and ends at once, with a one-line error (exit code 2), when a foreign publisher appears on a recorded topic or
 the graph stops (:func:`graph_failure`). ``--compose`` runs that graph's nodes in one process
-(``gaitstab launch --compose``). Exit code 1: a lockstep timeout, an input without its outputs or an
-input a graph subscriber cannot have received (the summary lists them), unless ``--allow-timeouts``.
+(``gaitstab launch --compose``). Exit code 1: a lockstep timeout, an input without its outputs or its
+acknowledgement, or an input a graph subscriber cannot have received (the summary lists them), unless
+``--allow-timeouts``.
 """
 
 from __future__ import annotations
@@ -42,7 +43,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="with --graph: run its nodes in one process on one executor (a component container)")
     p.add_argument("--summary-json", type=Path, default=None, help="write the summary as JSON here")
     p.add_argument("--allow-timeouts", action="store_true",
-                   help="exit 0 even if lockstep waits timed out or inputs were left without their outputs")
+                   help="exit 0 even if lockstep waits timed out or inputs were left without their outputs "
+                        "or acknowledgements")
 
 
 # -- output paths ----------------------------------------------------------------------------------------

@@ -12,6 +12,7 @@ Example (``config/replay.yaml``)::
           type: sensor_msgs/msg/LaserScan   # optional: default from DEFAULT_INPUT_TYPES (the topic contract)
           expect: {/gait_state: 1, /fall_risk: 1}
         - topic: /body_keypoints
+          ack: /com_estimator/consumed      # the node says when it has taken each message (below)
       outputs:
         - {topic: /gait_state, type: gaitstab_msgs/msg/GaitState}
         - {topic: /fall_risk, type: gaitstab_msgs/msg/FallRisk, qos: reliable}
@@ -19,6 +20,15 @@ Example (``config/replay.yaml``)::
 Each input message that has ``expect`` owes those outputs with its own stamp: two inputs with one stamp owe
 twice as many (they are counted, not just seen). Unknown keys are errors. Topic names are absolute. An input's ``type`` is what the bag must carry on it;
 without one, the README's topic contract (:data:`DEFAULT_INPUT_TYPES`) gives it for the graph's own inputs.
+
+``ack``: a topic on which the graph acknowledges each message of this input it has consumed, with a
+``std_msgs/msg/Header`` (:data:`ACK_TYPE`) carrying the message's ``header.stamp`` and, in ``frame_id``, the
+input's topic (the com_estimator's ``~/consumed``). For inputs that cause no output of their own (camera
+messages) but change later ones: a lockstep replay publishes the next input that drives outputs only once
+every acknowledged input published before it has been acknowledged, matched by topic and stamp and counted
+(a repeated stamp owes two), and leaves at most 5 messages of one topic unacknowledged; one that never comes
+fails the run like a missing output. Realtime replays neither wait for nor count them. The ack topic is not
+recorded, so it may be neither an input nor an output.
 
 :func:`check_bag` is what a replay checks of its input bag before any graph starts: it opens, it is read
 through once (truncated or corrupt data fail here, not mid-replay), each input topic holds as many messages as
@@ -43,6 +53,7 @@ DEFAULT_INPUT_TYPES: dict[str, str] = {
 }
 
 QOS_CHOICES = ("reliable", "sensor_data")
+ACK_TYPE = "std_msgs/msg/Header"  # an acknowledgement: the consumed message's stamp, frame_id its topic
 
 
 class ContractError(ValueError):
@@ -54,6 +65,7 @@ class InputSpec:
     topic: str
     expect: dict[str, int] = field(default_factory=dict)  # output topic -> messages per input message
     msgtype: str | None = None  # the type the bag must carry on this topic (None: not checked)
+    ack: str | None = None  # the topic the graph acknowledges each consumed message on (None: not acknowledged)
 
 
 @dataclass(frozen=True)
@@ -77,6 +89,11 @@ class ReplayContract:
     @property
     def output_topics(self) -> list[str]:
         return [o.topic for o in self.outputs]
+
+    @property
+    def ack_topics(self) -> list[str]:
+        """The acknowledgement topics, each once, in the order of the inputs."""
+        return list(dict.fromkeys(i.ack for i in self.inputs if i.ack))
 
 
 def _msgtype(value: object, where: str, source: str) -> str:
@@ -118,7 +135,7 @@ def parse_contract(doc: dict, source: str = "<contract>") -> ReplayContract:
     inputs = []
     for i, spec in enumerate(body.get("inputs") or []):
         where = f"replay.inputs[{i}]"
-        _check_keys(where, spec, {"topic", "type", "expect"}, source)
+        _check_keys(where, spec, {"topic", "type", "expect", "ack"}, source)
         expect_raw = spec.get("expect") or {}
         if isinstance(expect_raw, list):
             expect_raw = {t: 1 for t in expect_raw}
@@ -136,9 +153,18 @@ def parse_contract(doc: dict, source: str = "<contract>") -> ReplayContract:
         msgtype = _msgtype(spec["type"], where, source) if "type" in spec else DEFAULT_INPUT_TYPES.get(topic)
         if any(i.topic == topic for i in inputs):
             raise ContractError(f"{source}: replay.inputs lists {topic} twice")
-        inputs.append(InputSpec(topic, expect, msgtype))
+        ack = _topic(spec["ack"], f"{where}.ack", source) if spec.get("ack") is not None else None
+        if ack in out_topics:
+            raise ContractError(f"{source}: {where}.ack: {ack} is among replay.outputs (acknowledgements are not "
+                                "recorded: give them a topic of their own)")
+        inputs.append(InputSpec(topic, expect, msgtype, ack))
     if not inputs:
         raise ContractError(f"{source}: replay.inputs is empty")
+    in_topics = {i.topic for i in inputs}
+    for i, spec in enumerate(inputs):
+        if spec.ack in in_topics:
+            raise ContractError(f"{source}: replay.inputs[{i}].ack: {spec.ack} is an input topic (the replay would "
+                                "publish on it)")
     timeout = body.get("timeout", 2.0)
     disc = body.get("discovery_timeout", 30.0)
     for key, val in (("timeout", timeout), ("discovery_timeout", disc)):

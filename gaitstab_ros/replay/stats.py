@@ -1,5 +1,5 @@
 """Book-keeping of a replay: messages in/out per topic, per-output latency, lockstep timeouts, and every input
-left without the outputs the contract expects of it."""
+left without the outputs (or the acknowledgement) the contract expects of it."""
 
 from __future__ import annotations
 
@@ -30,18 +30,24 @@ class ReplayStats:
     unanswered: list[Timeout] = field(default_factory=list)
     # outputs beyond what the inputs with their stamp expect (e.g. the predictor's heartbeats in a bag gap)
     unexpected_out: dict[str, int] = field(default_factory=lambda: defaultdict(int))
+    # lockstep: inputs with an ``ack`` topic whose acknowledgement never came, one entry per input message
+    # (missing: {ack topic: 1}); like ``unanswered``, a timed-out one acknowledged late is not here
+    unacknowledged: list[Timeout] = field(default_factory=list)
+    # lockstep: acknowledgements that no published input was owed, by the input they name (frame_id)
+    unexpected_acks: dict[str, int] = field(default_factory=lambda: defaultdict(int))
     # lockstep: inputs published while a subscriber the graph had on their topic was not matched (lost for it)
     undelivered: dict[str, int] = field(default_factory=lambda: defaultdict(int))
     wall_s: float = 0.0
     bag_s: float = 0.0
-    # re-sends of a driving input while the graph (or a node of it that was restarted) had answered nothing yet
+    # re-sends of a driving input while the graph (or a node of it that was restarted) had answered nothing yet,
+    # and of unacknowledged inputs while their topic had no acknowledgement yet
     first_message_retries: int = 0
 
     @property
     def failed(self) -> bool:
-        """Whether the run lost anything: a lockstep timeout, an input without its outputs, an input that a
-        subscriber of the graph cannot have received."""
-        return bool(self.timeouts or self.unanswered or self.undelivered)
+        """Whether the run lost anything: a lockstep timeout, an input without its outputs or its
+        acknowledgement, an input that a subscriber of the graph cannot have received."""
+        return bool(self.timeouts or self.unanswered or self.unacknowledged or self.undelivered)
 
     def latency_summary(self) -> dict[str, dict[str, float]]:
         out = {}
@@ -70,6 +76,9 @@ class ReplayStats:
             "inputs_without_outputs": len(self.unanswered),
             "inputs_without_outputs_examples": examples(self.unanswered),
             "unexpected_outputs": dict(sorted(self.unexpected_out.items())),
+            "inputs_not_acknowledged": len(self.unacknowledged),
+            "inputs_not_acknowledged_examples": examples(self.unacknowledged),
+            "unexpected_acks": dict(sorted(self.unexpected_acks.items())),
             "undelivered_inputs": dict(sorted(self.undelivered.items())),
             "first_message_retries": self.first_message_retries,
             "wall_s": round(self.wall_s, 3),
@@ -95,13 +104,17 @@ class ReplayStats:
                         if self.first_message_retries else ""))
         for t in self.timeouts[:5]:
             lines.append(f"    {t.input_topic} stamp {t.stamp_ns}: missing {t.missing}")
-        lines.append(f"  inputs without their outputs: {len(self.unanswered)}")
-        for t in self.unanswered[:5]:
-            lines.append(f"    {t.input_topic} stamp {t.stamp_ns}: missing {t.missing}")
+        for what, items in (("without their outputs", self.unanswered), ("not acknowledged", self.unacknowledged)):
+            lines.append(f"  inputs {what}: {len(items)}")
+            for t in items[:5]:
+                lines.append(f"    {t.input_topic} stamp {t.stamp_ns}: missing {t.missing}")
         if self.undelivered:
             lines.append("  inputs published while a subscriber of the graph was not matched: "
                          + ", ".join(f"{n} {t}" for t, n in sorted(self.undelivered.items())))
         if self.unexpected_out:
             lines.append("  outputs no input asked for (not an error): "
                          + ", ".join(f"{n} {t}" for t, n in sorted(self.unexpected_out.items())))
+        if self.unexpected_acks:
+            lines.append("  acknowledgements no input was owed (not an error), by the input they name: "
+                         + ", ".join(f"{n} {t}" for t, n in sorted(self.unexpected_acks.items())))
         return "\n".join(lines)

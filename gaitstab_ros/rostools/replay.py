@@ -18,16 +18,25 @@ had arrived, in case it was the one starved), so a busy machine slows a replay b
 attach mode, five timeouts in a row without any owed output end the replay (the graph has stopped answering);
 with a graph of its own the launcher says so (``graph_failed``) and the replay ends at once.
 
-Camera messages (inputs that drive no outputs: depth, camera_info, keypoints) are acknowledged by order, as
-the com_estimator cannot be asked what it received: (1) no input is published before its publisher is matched
-with every subscriber the graph has on its topic (at the start, and - with a graph of its own - again after
-the launcher restarted a subscribing node: the new instance's subscription, not the dead one's that stays
-announced until its DDS lease ends; ``undelivered`` counts what had to go without); (2) the replay publishes
-synchronously (Fast DDS hands the sample to the transport of every matched reader before ``publish``
-returns); (3) only then is the next scan published, and its gait_state reaches the com_estimator through the
-same transport queue, after the camera message; (4) the com_estimator serves its camera subscriptions before
-gait_state when both are ready. So every camera message that precedes a scan in the bag is in the
-com_estimator before that scan's gait_state, however loaded the machine.
+Camera messages (inputs that drive no outputs: depth, camera_info, keypoints) change the outputs of later
+scans. No input is published before its publisher is matched with every subscriber the graph has on its topic
+(at the start, and - with a graph of its own - again after the launcher restarted a subscribing node: the new
+instance's subscription, not the dead one's that stays announced until its DDS lease ends; ``undelivered``
+counts what had to go without). Reaching the com_estimator first is not enough: its executor may serve a
+gait_state before camera messages that arrived microseconds earlier (docs/two_hosts.md, "Lockstep across
+hosts"). So an input with an ``ack`` topic in the contract is owed an acknowledgement (its topic and stamp,
+counted like outputs; the com_estimator publishes one on ``~/consumed`` for each camera message it has fed to
+its pipeline), and lockstep publishes the next input that drives outputs only once every acknowledged input
+before it has been acknowledged: every camera message that precedes a scan in the bag is consumed before that
+scan's gait_state exists. At most ``_ACK_WINDOW`` messages of one topic are left unacknowledged (a camera burst
+without scans waits too: the node's sensor-data queue keeps 5). An acknowledgement that does not come within
+the contract's ``timeout`` of silence is a timeout and, if it never comes, an input not acknowledged
+(``ReplayStats.unacknowledged``): the run fails as for a missing output. A message not acknowledged while its
+topic has had no acknowledgement yet (the start, or after a restart) is re-sent first, up to 3 times: the
+node's reader may not have matched the replay yet. Acknowledgements arrive transient local (a reader matched a
+moment late still gets them); those that come before the first acknowledged input is published are an earlier
+run's (attach mode) and ignored, later ones no input is owed are counted (``unexpected_acks``). Realtime mode
+neither waits for nor counts them.
 
 Whose outputs count (:class:`PublisherGuard`): when the replay started the graph itself (``graph_nodes``),
 every publisher of a recorded topic must be a node of that graph, one per node name, checked with rclpy's
@@ -67,8 +76,9 @@ from rosgraph_msgs.msg import Clock
 
 from gaitstab_ros.rostools.cdr import from_cdr, message_class, stamp_ns
 from gaitstab_ros.bag import BagError, BagReader, BagWriter
-from gaitstab_ros.replay.contract import BagCheck, ReplayContract, check_bag
+from gaitstab_ros.replay.contract import ACK_TYPE, BagCheck, ReplayContract, check_bag
 from gaitstab_ros.replay.stats import ReplayStats, Timeout
+from gaitstab_ros.stamps import stamp_ns as stamp_of
 
 # Deep queues: lockstep never has more than a handful in flight, realtime at high rate may. Reliable and
 # transient local: compatible with every subscriber, including the graph's transient-local state readers
@@ -77,12 +87,20 @@ _PUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=R
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 _CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# acknowledgements: transient local, so those sent before the node's writer matched us are not lost
+_ACK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# unacknowledged messages of one topic at most: the keep-last depth of the sensor-data QoS that the graph's
+# camera subscriptions use (one more and a slow node's reader would overwrite the oldest before taking it)
+_ACK_WINDOW = qos_profile_sensor_data.depth
+_RESENDS = 3  # re-sends of an input the graph has not answered while it (or a restarted node) is new
 _POLL_S = 0.1  # how often the graph's publishers are checked while waiting
 _UNNAMED_GRACE_S = 30.0  # a publisher whose node has not announced its name by then is foreign (default)
 _SILENT_INPUTS_ABORT = 5  # lockstep timeouts in a row with no output at all: the graph has stopped answering
 # Synchronous publication (Fast DDS's default, made sure of for the replay's own participant): ``publish``
-# returns once the sample is with the transport of every matched reader; the camera acknowledgement relies on
-# it. Set while the replay's participant is created, then restored (the graph's nodes are not affected).
+# returns once the sample is with the transport of every matched reader, so inputs reach a node in bag order
+# (inputs without an ``ack`` rely on that alone). Set while the replay's participant is created, then restored
+# (the graph's nodes are not affected).
 _PUBLICATION_MODE = ("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
 
 
@@ -283,6 +301,15 @@ class Replayer:
         self._held: dict[str, list[tuple[str, str, bytes, float]]] = defaultdict(list)
         self._fatal: str | None = None
         self._started = False  # discovery done: publishers are checked on every message from now on
+        # acknowledgements (lockstep only): (input topic, stamp) -> owed / matched; the acknowledged inputs
+        # published since the last wait for them (topic, stamp, data: re-sent while their topic is new)
+        self._acking = False
+        self._ack_owed: dict[tuple[str, int], int] = defaultdict(int)
+        self._ack_got: dict[tuple[str, int], int] = defaultdict(int)
+        self._unacked: list[tuple[str, int, bytes]] = []
+        # inputs not re-sent any more: one was acknowledged, or re-sending was tried (since the start or a restart)
+        self._no_resend: set[str] = set()
+        self._ack_wanted = False  # an acknowledged input has been published (acks before it: an earlier run's)
         self._clock_ns = 0
         # when the graph last produced an output that some input was owed (not heartbeats, nor a chatty
         # publisher in attach mode: those must not keep a wait for a missing output alive)
@@ -296,6 +323,9 @@ class Replayer:
             cls = message_class(out.msgtype)
             self._subs[out.topic] = self.node.create_subscription(
                 cls, out.topic, self._make_cb(out.topic, out.msgtype), _sub_qos(out.qos), raw=True)
+        self._ack_subs = {a: self.node.create_subscription(message_class(ACK_TYPE), a, self._make_cb(a, ACK_TYPE),
+                                                           _ACK_QOS, raw=True) for a in contract.ack_topics}
+        self._guarded = [*contract.output_topics, *self._ack_subs]  # topics only the graph may publish
 
     # -- receiving ---------------------------------------------------------------------------------------
     def _make_cb(self, topic: str, msgtype: str):
@@ -316,6 +346,9 @@ class Replayer:
         return cb
 
     def _accept(self, topic: str, msgtype: str, data: bytes, now: float) -> None:
+        if topic in self._ack_subs:
+            self._accept_ack(data, now)
+            return
         try:
             stamp = stamp_ns(from_cdr(data, msgtype))
         except Exception:  # a message we cannot decode is still recorded, just not matched
@@ -332,6 +365,22 @@ class Replayer:
         if sent is not None and stamp is not None:
             self.stats.latencies_s[topic].append(now - sent)
         self._records.append((topic, msgtype, key_stamp, data))
+
+    def _accept_ack(self, data: bytes, now: float) -> None:
+        """An acknowledgement: matched to an owed (input topic, stamp), counted; or no input was owed it."""
+        if not self._acking or not self._ack_wanted:  # realtime, or an earlier run's (transient local history)
+            return
+        try:
+            header = from_cdr(data, ACK_TYPE)
+            key = (str(header.frame_id), stamp_of(header.stamp))
+        except Exception:  # noqa: BLE001 - not an acknowledgement we can read: owed to nobody
+            key = ("(undecodable)", 0)
+        if self._ack_got.get(key, 0) < self._ack_owed.get(key, 0):
+            self._ack_got[key] += 1
+            self._no_resend.add(key[0])
+            self._last_progress = now  # the graph is not silent (not _fresh: the scans' outputs say that)
+        else:
+            self.stats.unexpected_acks[key[0]] += 1
 
     # -- the graph's publishers ----------------------------------------------------------------------------
     def _endpoints(self, topic: str) -> list[Endpoint]:
@@ -371,12 +420,18 @@ class Replayer:
         deadline = time.monotonic() + timeout
         needed_in = [t for t in input_types if self.contract.input(t) and self.contract.input(t).expect]
         needed_out = sorted({o for t in needed_in for o in self.contract.input(t).expect})
+        acks = {}  # ack topic -> the inputs of the bag it acknowledges (lockstep waits for them)
+        for t in input_types:
+            if self._acking and (ack := self.contract.input(t).ack):
+                acks.setdefault(ack, []).append(t)
         settled = False
         while True:
             self._check_graph_types(input_types)
             missing = [f"subscriber of {t}" for t in needed_in if self._pubs[t].get_subscription_count() < 1]
             # matched endpoints, not just discovered ones: a message sent before the match would be lost
             missing += [f"publisher of {t}" for t in needed_out if self._subs[t].get_publisher_count() < 1]
+            missing += [f"publisher of {a} (acknowledges {', '.join(ins)})" for a, ins in acks.items()
+                        if self._ack_subs[a].get_publisher_count() < 1]
             if not missing and not settled:
                 self._wait_graph_settled(deadline, input_types)
                 settled = True
@@ -420,16 +475,15 @@ class Replayer:
         if not self.guard.owned:
             return []
         now = time.monotonic()
-        return [f"node name of every publisher of {o.topic}" for o in self.contract.outputs
-                if self._check_publishers(o.topic, now).hold]
+        return [f"node name of every publisher of {t}" for t in self._guarded if self._check_publishers(t, now).hold]
 
     def _check_all_publishers(self, now: float) -> None:
-        """Every recorded topic's publishers (releasing held messages of those now identified as the graph's)
-        and, with a graph of its own, every input topic's."""
-        for out in self.contract.outputs:
-            verdict = self._check_publishers(out.topic, now)
-            if not verdict.hold and self._held[out.topic] and self._fatal is None:
-                held, self._held[out.topic] = self._held[out.topic], []
+        """Every recorded (and acknowledgement) topic's publishers, releasing held messages of those now
+        identified as the graph's, and, with a graph of its own, every input topic's."""
+        for topic in self._guarded:
+            verdict = self._check_publishers(topic, now)
+            if not verdict.hold and self._held[topic] and self._fatal is None:
+                held, self._held[topic] = self._held[topic], []
                 for rec in held:
                     self._accept(*rec)
         if self.guard.owned:
@@ -461,9 +515,14 @@ class Replayer:
                 if info.topic_type != out.msgtype:
                     raise ReplayError(f"topic {out.topic}: the replay contract records {out.msgtype}, the graph "
                                       f"publishes {info.topic_type}{who(info)}")
+        for topic in self._ack_subs:
+            for info in self.node.get_publishers_info_by_topic(topic):
+                if info.topic_type != ACK_TYPE:
+                    raise ReplayError(f"topic {topic}: the replay contract takes acknowledgements ({ACK_TYPE}) "
+                                      f"from it, the graph publishes {info.topic_type}{who(info)}")
 
     def _endpoint_counts(self) -> tuple:
-        topics = sorted({i.topic for i in self.contract.inputs} | set(self.contract.output_topics))
+        topics = sorted({i.topic for i in self.contract.inputs} | set(self._guarded))
         return tuple((self.node.count_publishers(t), self.node.count_subscribers(t)) for t in topics)
 
     def _wait_graph_settled(self, deadline: float, input_types: dict[str, str], quiet: float = 1.0) -> None:
@@ -508,25 +567,65 @@ class Replayer:
         """Seconds the graph has been silent (no owed output), counted from ``since`` at the earliest."""
         return time.monotonic() - max(self._last_progress, since)
 
-    def _wait_outputs(self, topic: str, stamp: int, expect: dict[str, int]) -> bool:
-        """Wait until the outputs owed for ``stamp`` have come, or the graph has been silent for the contract's
-        timeout (recorded); True when they came."""
+    def _wait_for(self, missing: Callable[[], dict]) -> dict:
+        """Spin until ``missing()`` is empty or the graph has been silent for the contract's timeout; what is
+        still missing then ({} when everything came)."""
         t0 = time.monotonic()
         while True:
             self._poll()
-            missing = self._missing(stamp, expect)
-            if not missing:
-                return True
+            left = missing()
+            if not left:
+                return left
             if self._silent_for(t0) >= self.contract.timeout:
                 self._drain()
-                missing = self._missing(stamp, expect)
-                if not missing:
-                    return True
+                left = missing()
+                if not left:
+                    return left
                 if self._silent_for(t0) >= self.contract.timeout:
                     self._poll(force=True)  # a stopped graph or a foreign publisher is the reason, not a timeout
-                    self.stats.timeouts.append(Timeout(topic, stamp, missing))
-                    return False
+                    return left
             self.executor.spin_once(timeout_sec=0.05)
+
+    def _wait_outputs(self, topic: str, stamp: int, expect: dict[str, int]) -> bool:
+        """Wait until the outputs owed for ``stamp`` have come, or the graph has been silent for the contract's
+        timeout (recorded); True when they came."""
+        missing = self._wait_for(lambda: self._missing(stamp, expect))
+        if missing:
+            self.stats.timeouts.append(Timeout(topic, stamp, missing))
+        return not missing
+
+    def _unacknowledged(self, topic: str | None = None) -> dict[tuple[str, int], int]:
+        """Of the acknowledged inputs published since the last wait for them (on ``topic`` only, if given):
+        (topic, stamp) -> acknowledgements still owed."""
+        short = {}
+        for t, stamp, _ in self._unacked:
+            n = self._ack_owed[(t, stamp)] - self._ack_got[(t, stamp)]
+            if n > 0 and topic in (None, t):
+                short[(t, stamp)] = n
+        return short
+
+    def _wait_acks(self) -> None:
+        """Lockstep: wait until every acknowledged input published since the last wait has been acknowledged, or
+        the graph has been silent for the contract's timeout: each one still owed is then a timeout and is not
+        waited for again. One whose topic has had no acknowledgement yet (since the start, or a node's restart)
+        is re-sent first, up to ``_RESENDS`` times (once per topic): the node's reader may not have matched the
+        replay yet."""
+        if not self._unacked:
+            return
+        missing = self._wait_for(self._unacknowledged)
+        for _ in range(_RESENDS):
+            resend = [(t, data) for t, stamp, data in self._unacked
+                      if (t, stamp) in missing and t not in self._no_resend]
+            if not resend:
+                break
+            self.stats.first_message_retries += 1
+            for t, data in resend:
+                self._pubs[t].publish(data)
+            missing = self._wait_for(self._unacknowledged)
+        self._no_resend.update(t for t, _ in missing)  # in vain: the next wait for them is one timeout
+        for (t, stamp), n in missing.items():
+            self.stats.timeouts.append(Timeout(t, stamp, {self.contract.input(t).ack: n}))
+        self._unacked.clear()
 
     def _delivery_state(self, topic: str) -> tuple[bool, tuple, frozenset]:
         """Whether an input published on ``topic`` now reaches every node of the graph that subscribed it at
@@ -568,6 +667,7 @@ class Replayer:
                 if before is not None and before[1] != current:  # a respawned node: its reader is new
                     self._wait_graph_settled(time.monotonic() + self.contract.discovery_timeout, dict(self._types))
                     self._fresh = True
+                    self._no_resend.clear()
                 self._delivery_ok[topic] = (key, current)
                 self._gave_up.discard(topic)
                 return
@@ -596,6 +696,7 @@ class Replayer:
             raise ReplayError("rate must be positive")
         if checked is None or Path(checked.path) != Path(bag_path):
             checked = check_bag(bag_path, self.contract)
+        self._acking = mode == "lockstep"
         with BagReader(bag_path) as bag:
             input_types = dict(checked.input_types)
             total_in = sum(checked.counts.get(t, 0) for t in input_types)
@@ -621,10 +722,16 @@ class Replayer:
                     stamp = stamp_ns(from_cdr(raw.data, raw.msgtype))
                 except Exception as exc:
                     raise BagError(bag_path, f"cannot decode {raw.msgtype}: {exc}", raw.topic) from exc
-                stamp = raw.timestamp if stamp is None else stamp
                 spec = self.contract.input(raw.topic)
+                acked = self._acking and spec is not None and spec.ack is not None
+                if acked and stamp is None:
+                    raise ReplayError(f"topic {raw.topic}: the replay contract waits for acknowledgements of it by "
+                                      f"header.stamp, but {raw.msgtype} has no header")
+                stamp = raw.timestamp if stamp is None else stamp
                 driving = spec is not None and bool(spec.expect)
                 if mode == "lockstep":
+                    if driving or (acked and sum(self._unacknowledged(raw.topic).values()) >= _ACK_WINDOW):
+                        self._wait_acks()  # every camera message before it is consumed: no executor race
                     self._wait_delivery(raw.topic)
                 self._publish_clock(raw.timestamp)
                 self._published_at.setdefault(stamp, time.monotonic())
@@ -632,6 +739,10 @@ class Replayer:
                     for o, n in spec.expect.items():
                         self._expected[(o, stamp)] += n
                     self._asked_by[stamp].append(raw.topic)
+                if acked:  # the same for its acknowledgement
+                    self._ack_owed[(raw.topic, stamp)] += 1
+                    self._unacked.append((raw.topic, stamp, raw.data))
+                    self._ack_wanted = True
                 self._pubs[raw.topic].publish(raw.data)
                 self.stats.messages_in[raw.topic] += 1
                 n_in += 1
@@ -643,7 +754,7 @@ class Replayer:
                     # While the graph (or a node of it the launcher restarted) has not answered anything yet,
                     # a timed-out input is re-sent.
                     retries = 0
-                    while not answered and self._fresh and retries < 3:
+                    while not answered and self._fresh and retries < _RESENDS:
                         self.stats.timeouts.pop()
                         retries += 1
                         self.stats.first_message_retries += 1
@@ -666,6 +777,8 @@ class Replayer:
                     self.log(f"replay progress: {n_in} of {total_in} input messages, "
                              f"{(raw.timestamp - t_bag0) * 1e-9:.1f} s of bag, "
                              f"{sum(self.stats.messages_out.values())} outputs, {len(self.stats.timeouts)} timeouts")
+            if mode == "lockstep":
+                self._wait_acks()  # camera messages after the last scan
             # let trailing outputs arrive (realtime; lockstep: late ones of timed-out inputs): until no owed
             # output has come for ``settle`` (realtime, while outputs are owed: for the contract's timeout)
             quiet_from = time.monotonic()
@@ -706,6 +819,9 @@ class Replayer:
                 if missing:
                     unanswered.append(Timeout(t, stamp, dict(sorted(missing.items()))))
         self.stats.unanswered = sorted(unanswered, key=lambda u: (u.stamp_ns, u.input_topic))
+        self.stats.unacknowledged = [Timeout(t, stamp, {self.contract.input(t).ack: 1})
+                                     for (t, stamp) in sorted(self._ack_owed, key=lambda k: (k[1], k[0]))
+                                     for _ in range(self._ack_owed[(t, stamp)] - self._ack_got[(t, stamp)])]
         extra: dict[str, int] = defaultdict(int)
         for (o, stamp), n in self._received.items():
             over = n - self._expected.get((o, stamp), 0)

@@ -1,6 +1,6 @@
 """The com_estimator node over real DDS (isolated ROS_DOMAIN_ID): replayed in lockstep on a simulated bag it
-publishes exactly one com_state per gait_state, with the same stamp; bad parameters stop it with a message;
-SIGINT ends it cleanly.
+publishes exactly one com_state per gait_state, with the same stamp, and acknowledges every camera message on
+``~/consumed``; bad parameters stop it with a message; SIGINT ends it cleanly.
 
 Without the leg tracker the gait clock is the simulator's ``/ground_truth/gait_state``, remapped on the node
 (``-r gait_state:=/ground_truth/gait_state``), since the replay tool publishes bag topics under their own names.
@@ -32,8 +32,11 @@ replay:
     - topic: /ground_truth/gait_state
       expect: {/com_state: 1}
     - topic: /camera/depth/camera_info
+      ack: /com_estimator/consumed
     - topic: /camera/depth/image_raw
+      ack: /com_estimator/consumed
     - topic: /body_keypoints
+      ack: /com_estimator/consumed
   outputs:
     - {topic: /com_state, type: gaitstab_msgs/msg/CenterOfMass}
 """
@@ -73,6 +76,9 @@ def test_one_com_state_per_gait_state_in_lockstep(ros_env, sim_bag, tmp_path):
         outs = [m for _, m in b.decoded(["/com_state"])]
     summary = json.loads((tmp_path / "s.json").read_text())
     assert summary["timeouts"] == 0 and summary["messages_out"] == {"/com_state": len(gait)}
+    # every camera message acknowledged on ~/consumed, by its topic and stamp, before the next gait_state went out
+    assert summary["messages_in"]["/camera/depth/image_raw"] > 0 and summary["inputs_not_acknowledged"] == 0
+    assert summary["unexpected_acks"] == {}, summary
     assert [(m.header.stamp.sec, m.header.stamp.nanosec) for m in outs] == gait
     assert all(m.header.frame_id == "base_link" for m in outs)
     ok = [m for m in outs if m.status == 0]

@@ -6,12 +6,11 @@ to the one-host replay of the same bag (``compare_bags --rtol 0``), report the c
 traffic on the veth, and leave no namespace, veth or process behind. Skipped (with the reason) without root or
 where ``ip netns`` does not work (the script exits 77 there).
 
-Known race (docs/two_hosts.md, "Lockstep across hosts"): on a loaded machine the com_estimator now and then
-serves a gait_state before camera messages that reached it (by their DDS reception times) a few microseconds
-earlier; that com_state then lacks the camera measurement and the outputs differ from the one-host run. The run
-uses ``--trace-com``, which logs the order the com_estimator serves its inputs in: a difference explained by
-exactly that race (camera messages received before the gait_state, served after it, none received after it)
-is reported as an expected failure (xfail), any other difference fails.
+The race that once made the outputs differ under load (docs/two_hosts.md, "Lockstep across hosts": the
+com_estimator's executor serving a gait_state before camera messages that had reached it microseconds earlier)
+is closed: the replay publishes a scan only once the com_estimator has acknowledged every camera message before
+it. The run uses ``--trace-com``, which logs the order the com_estimator serves its inputs in: no camera message
+may be served after the gait_state it precedes, and the outputs must be equal, loaded machine or not.
 """
 
 from __future__ import annotations
@@ -73,19 +72,6 @@ def two_hosts_run(tmp_path_factory):
     return res, output, data, before
 
 
-def _known_race(data) -> str | None:
-    """Why the outputs differ, if the com_estimator trace shows the known executor race and nothing else."""
-    trace = data.get("com_trace") or {}
-    if data.get("compare", {}).get("equal", True) or not trace:
-        return None
-    if trace.get("served_after_the_gait_state", 0) > 0 and trace.get("received_after_the_gait_state", 1) == 0:
-        return (f"known race: the com_estimator served {trace['served_after_the_gait_state']} camera message(s) after "
-                f"the gait_state they precede, though it had received them first ({trace['examples'][:1]}); "
-                f"first difference: "
-                f"{data['compare']['output'].splitlines()[0]}")
-    return None
-
-
 def _ran(data, output) -> None:
     """The run itself went through (a replay failure or a timeout is never excused)."""
     assert data.get("status") in ("ok", "failed"), output
@@ -95,16 +81,18 @@ def _ran(data, output) -> None:
 def test_exit_0_and_outputs_equal_to_one_host(two_hosts_run):
     res, output, data, _ = two_hosts_run
     _ran(data, output)
-    why = _known_race(data)
-    if why is not None:
-        pytest.xfail(why)
+    trace = data["com_trace"]
+    # the camera messages ahead of a scan are consumed (acknowledged) before its gait_state exists
+    assert trace["callbacks"] > 1000 and trace["served_after_the_gait_state"] == 0, trace
+    assert trace["received_after_the_gait_state"] == 0, trace
+    assert data["compare"]["equal"], (data["compare"]["output"], trace)
     assert res.returncode == 0, output
     assert data["status"] == "ok", output
-    assert data["compare"]["equal"], data["compare"]["output"]
     for key in ("replay_two_hosts", "replay_one_host"):
         s = data[key]["summary"]
         assert data[key]["exit"] == 0, output
         assert s["timeouts"] == 0 and s["inputs_without_outputs"] == 0, s
+        assert s["inputs_not_acknowledged"] == 0 and s["messages_in"]["/camera/depth/image_raw"] > 0, s
         assert s["messages_out"]["/com_state"] == s["messages_in"]["/scan"] > 600, s
 
 

@@ -165,25 +165,31 @@ def test_other_exceptions_are_bugs_and_propagate_uncounted():
 
 def test_the_node_callbacks_count_every_failure_once_and_log_it():
     """The node's _feed: the feed's ValueError is logged (counted once, by the feed); anything else is counted
-    and logged by the node's last-resort guard, so it never dies on input data. Valid data logs nothing."""
+    and logged by the node's last-resort guard, so it never dies on input data. Valid data logs nothing. Every
+    message fed, used or rejected, is acknowledged once, after the pipeline had it (the lockstep replay's wait)."""
     handler = signal.getsignal(signal.SIGINT)
     try:
         node_mod = pytest.importorskip("gaitstab_nodes.com_estimator_node")
     finally:
         signal.signal(signal.SIGINT, handler)  # the module sets its own for a node process: not for this one
-    logged = []
+    logged, acked = [], []
     fake = NS(pipeline=_pipeline(), _FED_WHAT=node_mod.ComEstimatorNode._FED_WHAT,
-              _warn=lambda what, exc: logged.append((what, type(exc).__name__)))
+              _warn=lambda what, exc: logged.append((what, type(exc).__name__)),
+              _acknowledge=lambda kind, msg: acked.append((kind, msg, len(logged))))
     node_feed = node_mod.ComEstimatorNode._feed
-    for kind, msg in _stream(3):
+    stream = list(_stream(3))
+    for kind, msg in stream:
         node_feed(fake, kind, msg)
     assert logged == [] and fake.pipeline.counters.accepted == 3
-    node_feed(fake, CameraInput.DEPTH, _truncated_depth())
-    node_feed(fake, CameraInput.CAMERA_INFO, MALFORMED["camera_info k of 8"][1])
-    node_feed(fake, CameraInput.KEYPOINTS, NS(header=_header(T0)))  # no keypoints field
+    bad = [(CameraInput.DEPTH, _truncated_depth()), (CameraInput.CAMERA_INFO, MALFORMED["camera_info k of 8"][1]),
+           (CameraInput.KEYPOINTS, NS(header=_header(T0)))]  # the last: no keypoints field
+    for kind, msg in bad:
+        node_feed(fake, kind, msg)
     assert logged == [("depth image", "ValueError"), ("camera_info", "ValueError"),
                       ("body_keypoints", "AttributeError")]
     assert fake.pipeline.counters.rejected_bad_input == 3
+    assert [(k, m) for k, m, _ in acked] == stream + bad  # each once, in order, the rejected ones too
+    assert [n for *_, n in acked[len(stream):]] == [1, 2, 3]  # after the pipeline (and the log) had it
 
 
 @pytest.mark.parametrize("module", ["gaitstab_ros.lab.com.evaluate", "gaitstab_ros.lab.stability.dataset"])
