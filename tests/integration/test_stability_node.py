@@ -1,5 +1,6 @@
 """The stability_predictor node over DDS: warm-up, decisions, staleness, a corrupt model at start, no torch."""
 
+import math
 import subprocess
 import sys
 import time
@@ -105,6 +106,16 @@ class Harness:
         self.rclpy.shutdown(context=self.ctx)
 
 
+def _frame_decisions(msgs):
+    """``msgs`` without heartbeats. A heartbeat carries the newest input stamp (so a stall of the harness longer
+    than heartbeat_period gives one stamped like a sent frame) with no probability and only the stale reasons;
+    the frames of these tests are decided SAFE / FALL_RISK, WARMING_UP (with a probability) or CLOCK_AHEAD."""
+    from gaitstab_msgs.msg import FallRisk
+
+    stale = FallRisk.REASON_LEGS_STALE | FallRisk.REASON_COM_STALE
+    return [m for m in msgs if not (math.isnan(m.probability) and m.reasons and not m.reasons & ~stale)]
+
+
 def _start(env, model, *params) -> NodeProcess:
     cmd = ["--ros-args", "-p", f"model_file:={model}", "-p", "warmup_frames:=5"]
     for p in params:
@@ -127,7 +138,7 @@ def test_warmup_then_decision_then_unknown_when_com_stops(ros_env, tmp_path, p_f
         keys = {(s.sec, s.nanosec) for s in stamps}
 
         def ours():
-            return [m for m in h.received if (m.header.stamp.sec, m.header.stamp.nanosec) in keys]
+            return _frame_decisions([m for m in h.received if (m.header.stamp.sec, m.header.stamp.nanosec) in keys])
 
         assert h.spin_until(lambda: len(ours()) >= 12, 10)
         # primer frames still pending are decided UNKNOWN | COM_STALE, never anything else
@@ -172,9 +183,12 @@ def test_restart_clock_ahead_camera_gap_and_heartbeat_cadence(ros_env, tmp_path)
 
         def batch(n, **kw):
             keys = {(s.sec, s.nanosec) for s in (h.send(**kw) for _ in range(n))}
-            assert h.spin_until(lambda: len([m for m in h.received if (m.header.stamp.sec, m.header.stamp.nanosec)
-                                             in keys]) >= n, 10)
-            return [m for m in h.received if (m.header.stamp.sec, m.header.stamp.nanosec) in keys]
+
+            def decided():
+                return _frame_decisions([m for m in h.received if (m.header.stamp.sec, m.header.stamp.nanosec) in keys])
+
+            assert h.spin_until(lambda: len(decided()) >= n, 10)
+            return decided()
 
         got = batch(10)
         assert got[-1].state == FallRisk.SAFE
