@@ -405,6 +405,15 @@ def cross_check(*names: str) -> Callable[[Callable[[Any], str | None]], Check]:
     return make
 
 
+def below(lo: str, hi: str, why: str) -> Check:
+    """The rule ``lo < hi`` over two parameters, broken with "parameter 'lo' = .. must be below 'hi' = .. (why)"."""
+    @cross_check(lo, hi)
+    def ordered(v) -> str | None:
+        a, b = getattr(v, lo), getattr(v, hi)
+        return None if a < b else f"parameter '{lo}' = {a} must be below '{hi}' = {b} ({why})"
+    return ordered
+
+
 # -- typed configs generated from the specs -----------------------------------------------------------------
 _PY_TYPES = {"bool": bool, "integer": int, "double": float, "string": str}
 

@@ -26,7 +26,7 @@ from gaitstab_ros.com.sync import StampMatcher
 from gaitstab_ros.com.transforms import CameraExtrinsics
 from gaitstab_ros.com.types import NS_PER_S
 from gaitstab_ros.com.ukf import GATE_CHI2_2DOF_999, MODELS, UkfConfig
-from gaitstab_ros.params import Check, Config, ParamSpec, config_class, cross_check
+from gaitstab_ros.params import Check, Config, ParamSpec, below, config_class, cross_check
 
 NODE_NAME = "com_estimator"
 DETECTOR_NODE_NAME = "pose_detector"
@@ -137,12 +137,7 @@ DETECTOR_PARAMS: list[ParamSpec] = [
 
 
 # -- rules between parameters (each range alone is its spec's) ------------------------------------------------
-@cross_check("depth_min", "depth_max")
-def _depth_range(v) -> str | None:
-    if not v.depth_min < v.depth_max:
-        return (f"parameter 'depth_min' = {v.depth_min} must be below 'depth_max' = {v.depth_max} (every depth "
-                "reading would be a hole)")
-    return None
+_depth_range = below("depth_min", "depth_max", "every depth reading would be a hole")
 
 
 @cross_check("depth_min_valid", "depth_half_window")
@@ -154,12 +149,7 @@ def _depth_window(v) -> str | None:
     return None
 
 
-@cross_check("torso_min_height", "torso_max_height")
-def _torso_band(v) -> str | None:
-    if not v.torso_min_height < v.torso_max_height:
-        return (f"parameter 'torso_min_height' = {v.torso_min_height} must be below 'torso_max_height' = "
-                f"{v.torso_max_height} (every torso point would be dropped)")
-    return None
+_torso_band = below("torso_min_height", "torso_max_height", "every torso point would be dropped")
 
 
 def _interval(name: str):
@@ -170,12 +160,7 @@ def _interval(name: str):
     return ordered
 
 
-@cross_check("sync_tolerance", "sync_max_age")
-def _sync(v) -> str | None:
-    if not v.sync_tolerance < v.sync_max_age:
-        return (f"parameter 'sync_tolerance' = {v.sync_tolerance} must be below 'sync_max_age' = {v.sync_max_age} "
-                "(frames would be dropped before they could pair)")
-    return None
+_sync = below("sync_tolerance", "sync_max_age", "frames would be dropped before they could pair")
 
 
 @cross_check("time_jump_tolerance", "max_measurement_delay")

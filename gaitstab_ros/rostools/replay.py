@@ -87,9 +87,9 @@ _PUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=R
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 _CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# acknowledgements: transient local, so those sent before the node's writer matched us are not lost
-_ACK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# acknowledgements: the same deep, reliable, transient-local profile, so those sent before the node's writer
+# matched us are not lost
+_ACK_QOS = _PUB_QOS
 # unacknowledged messages of one topic at most: the keep-last depth of the sensor-data QoS that the graph's
 # camera subscriptions use (one more and a slow node's reader would overwrite the oldest before taking it)
 _ACK_WINDOW = qos_profile_sensor_data.depth

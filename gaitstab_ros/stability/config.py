@@ -11,7 +11,7 @@ and checks; every other parameter is read-only.
 
 from __future__ import annotations
 
-from gaitstab_ros.params import Check, Config, ParamSpec, config_class, cross_check
+from gaitstab_ros.params import Check, Config, ParamSpec, below, config_class, cross_check
 
 NODE_NAME = "stability_predictor"
 DEFAULT_MODEL = "stability_fc_lstm.json"
@@ -86,12 +86,8 @@ def _heartbeat_within_age(v) -> str | None:
     return None
 
 
-@cross_check("pair_timeout", "max_input_age")
-def _pairing_within_age(v) -> str | None:
-    if not v.pair_timeout < v.max_input_age:
-        return (f"parameter 'pair_timeout' = {v.pair_timeout} must be below 'max_input_age' = {v.max_input_age} (a "
-                "gait_state waiting that long for its com_state would be stale when decided)")
-    return None
+_pairing_within_age = below("pair_timeout", "max_input_age",
+                            "a gait_state waiting that long for its com_state would be stale when decided")
 
 
 @cross_check("heartbeat_period", "deadline")

@@ -82,6 +82,8 @@ class BosModel:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and abs(v) < 1.0):
                 raise ValueError(f"BoS model: {name} must be a finite limit under 1 m, got {v!r}")
+        # made once: the node's per-frame path uses it (not a field: equality and the card are the offsets')
+        object.__setattr__(self, "_offsets", TibiaFootOffsets(self.left_offset, self.right_offset))
 
     @staticmethod
     def fit(offsets: TibiaFootOffsets, foot_length: float, foot_width: float,
@@ -99,8 +101,7 @@ class BosModel:
         ph = raw[:, _PH]
         phase = np.where(np.isfinite(ph), np.rint(np.nan_to_num(ph, nan=-1.0)), -1).astype(np.int64)
         m = margins_from_inputs(raw[:, _CX:_CX + 2], raw[:, _LX:_LX + 2], raw[:, _RX:_RX + 2], phase,
-                                self.foot_length, self.foot_width,
-                                TibiaFootOffsets(self.left_offset, self.right_offset))
+                                self.foot_length, self.foot_width, self._offsets)
         limit = np.where(is_double_support(phase), self.double_support, self.single_support)
         return np.clip(m - limit, -BOS_EXCESS_CAP, BOS_EXCESS_CAP)  # NaN stays NaN
 
@@ -108,7 +109,7 @@ class BosModel:
         ph = row[_PH]
         phase = int(round(ph)) if math.isfinite(ph) else -1
         m = margin_one(row[_CX:_CX + 2], row[_LX:_LX + 2], row[_RX:_RX + 2], phase, self.foot_length,
-                       self.foot_width, TibiaFootOffsets(self.left_offset, self.right_offset))
+                       self.foot_width, self._offsets)
         limit = self.double_support if phase in (0, 2) else self.single_support
         return min(max(m - limit, -BOS_EXCESS_CAP), BOS_EXCESS_CAP) if math.isfinite(m) else math.nan
 

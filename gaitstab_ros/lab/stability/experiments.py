@@ -16,7 +16,6 @@ come from what the node would publish (``decisions.node_states``) over every fra
 
 from __future__ import annotations
 
-import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
 
