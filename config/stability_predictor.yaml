@@ -6,8 +6,8 @@
     threads: 1
     # the alarm: chosen by `gaitstab train` on the validation split (the last 20 % of every training session;
     # models/stability_fc_lstm.json, "alarm"), never on test data
-    on_threshold: 0.3
-    off_threshold: 0.1
+    on_threshold: 0.75
+    off_threshold: 0.35
     min_off_frames: 16
     min_on_frames: 1
     warmup_frames: 40

@@ -36,7 +36,7 @@ from gaitstab_ros.lab.stability.experiments import (ARCHITECTURES, CHOSEN, PLAIN
                                                _summarise, make_folds, run_nn_fold, run_rule_fold, run_svm_fold,
                                                split_for_training, variant)
 
-ISSUE13 = dict(drop_beyond=0.2, use_age=False, prior_correction=False, tune_alarm=False)
+ISSUE13 = dict(drop_beyond=0.2, use_age=False, calibration="none", tune_alarm=False)
 # name -> (experiment settings, class weight, {row name: monitor changes evaluated on the same models})
 ROWS = {
     "issue13": (ISSUE13, "none", {"issue-13 pipeline (CoM > 0.2 s dropped, no age feature, plain loss, alarm "
@@ -44,14 +44,17 @@ ROWS = {
     "gaps": (dict(ISSUE13, drop_beyond=None, use_age=True), "none",
              {"+ camera gaps kept in the window, CoM-age feature, horizon 0.5 s": {"max_com_age": 0.5},
               "+ horizon 1.0 s": {}}),
-    "balanced": (dict(drop_beyond=None, use_age=True, prior_correction=True, tune_alarm=True), "balanced",
+    "balanced": (dict(drop_beyond=None, use_age=True, calibration="prior", tune_alarm=True), "balanced",
                  {"(variant) class weights balanced + prior correction, alarm tuned on validation": {}}),
     "nobos": (dict(use_bos=False), "sqrt",
               {"shipped configuration without the bos_excess input (a constant 0)": {}}),
+    "prior": (dict(calibration="prior"), "sqrt",
+              {"shipped configuration with the prior-correction formula instead of the offset fitted on "
+               "validation (the pipeline of 18 Dec)": {}}),
 }
 METHODS = ("Rule-based", "SVM", "LSTM", "FC1+FC2+LSTM")
 KEYS = ("auc", "f_score")
-EVENTS = ("episodes_alarmed", "episodes", "episode_recall", "mean_delay_s", "false_alarms_per_min",
+EVENTS = ("episodes_alarmed", "episodes", "episode_recall", "bouts_alarmed", "bouts", "mean_delay_s", "false_alarms_per_min",
           "nuisance_stops_per_min", "unknown_share_of_safe")
 
 
@@ -60,12 +63,13 @@ def _row(summary: dict, events: str = "events") -> dict:
 
 
 def _print_rows(rows: dict) -> None:
-    print("| pipeline | AUC | F | episodes alarmed | delay [s] | false alarms / Safe min | nuisance stops / Safe min "
-          "| UNKNOWN of Safe frames |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("| pipeline | AUC | F | episodes alarmed | bouts alarmed | delay [s] | false alarms / Safe min "
+          "| nuisance stops / Safe min | UNKNOWN of Safe frames |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, r in rows.items():
         print(f"| {name} | {100 * r['auc']:.1f} | {100 * r['f_score']:.1f} | {r['episodes_alarmed']} / {r['episodes']} "
-              f"({100 * r['episode_recall']:.0f} %) | {r['mean_delay_s']:.2f} | {r['false_alarms_per_min']:.2f} | "
+              f"({100 * r['episode_recall']:.0f} %) | {r.get('bouts_alarmed', '–')} / {r.get('bouts', '–')} | "
+              f"{r['mean_delay_s']:.2f} | {r['false_alarms_per_min']:.2f} | "
               f"{r['nuisance_stops_per_min']:.2f} | {100 * r['unknown_share_of_safe']:.1f} % |")
 
 
@@ -118,9 +122,23 @@ def heldout(args) -> dict:
     sp = split_for_training(train, cfg, np.random.default_rng(cfg.seed))
     fold = Fold("held-out", sp.train, sp.val, [variant(s, cfg) for s in test_sessions], sp.standardizer, sp.train_aug)
     out, rows = {}, {}
+    def shipped() -> dict:  # the bundle itself, with its card's alarm: no second training of the same model
+        from gaitstab_ros.lab.stability.experiments import _predict_sessions, _score
+        from gaitstab_ros.lab.stability.shipping import check_trained_on
+        from gaitstab_ros.stability.artifact import load_bundle
+
+        bundle = load_bundle(args.model)
+        check_trained_on(bundle, sp, args.model)
+        a = json.loads(Path(args.model).read_text())["alarm"]
+        mon = replace(cfg.monitor, **{k: a[k] for k in ("on_threshold", "off_threshold", "min_off_frames",
+                                                         "min_on_frames")})
+        probs = _predict_sessions(bundle.model, bundle.standardizer, fold.test, bundle.window)
+        return {**_score(fold.test, probs=probs, monitor=mon), "model": str(args.model)}
+
+    nn = shipped if args.model else (lambda: run_nn_fold(fold, ARCHITECTURES[CHOSEN], cfg, progress=False)[0])
     for name, fn in (("Rule-based", lambda: run_rule_fold(fold, cfg)), ("SVM", lambda: run_svm_fold(fold, cfg)),
                      ("LSTM", lambda: run_nn_fold(fold, ARCHITECTURES[PLAIN_LSTM], cfg, progress=False)[0]),
-                     ("FC1+FC2+LSTM", lambda: run_nn_fold(fold, ARCHITECTURES[CHOSEN], cfg, progress=False)[0])):
+                     ("FC1+FC2+LSTM", nn)):
         if name not in args.methods:
             continue
         t0 = time.monotonic()
@@ -148,6 +166,9 @@ def main() -> int:
     h.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS),
                    help="run only these methods (e.g. two processes side by side)")
     h.add_argument("--no-bos", action="store_true", help="the ablation without the bos_excess input (a constant 0)")
+    h.add_argument("--model", type=Path, default=None,
+                   help="score this bundle (e.g. models/stability_fc_lstm.json, trained by `gaitstab train` on the "
+                        "same training data; checked) as FC1+FC2+LSTM instead of training it again")
     for p in (a, h):
         p.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()

@@ -76,6 +76,25 @@ def test_event_counts():
     assert ev["false_alarms_per_min"] == pytest.approx(1 / safe_min)
     assert ev["nuisance_stops_per_min"] == pytest.approx(2 / safe_min)  # the false alarm and the UNKNOWN stretch
     assert ev["unknown_share_of_safe"] == pytest.approx(50 / 370)
+    assert ev["bouts"] == 2 and ev["bouts_alarmed"] == 1  # 180 frames apart: two bouts
+
+
+def test_bouts_merge_the_episodes_of_one_trip():
+    # a freeze: five one-step episodes 8 frames apart (under the 0.5-s tolerance), alarmed from the third on;
+    # then a lone episode 2 s later, missed
+    y = np.zeros(600, int)
+    for a in range(100, 160, 12):
+        y[a:a + 4] = 1
+    y[400:404] = 1
+    st = np.full(600, SAFE)
+    st[124:170] = FALL_RISK
+    ev = EventCounts().add(y, st, 0.02).summary()
+    assert ev["episodes"] == 6 and ev["episodes_alarmed"] == 5  # the first two are caught within the tolerance
+    assert ev["bouts"] == 2 and ev["bouts_alarmed"] == 1 and ev["bout_recall"] == pytest.approx(0.5)
+    st[124:170] = SAFE
+    st[165:170] = FALL_RISK  # after the bout's last step, within the tolerance: the bout counts as alarmed
+    ev = EventCounts().add(y, st, 0.02).summary()
+    assert ev["bouts_alarmed"] == 1 and ev["episodes_alarmed"] == 1  # only the last step is within 0.5 s
 
 
 def test_tuned_alarm_always_turns_off_again():

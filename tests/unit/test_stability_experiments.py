@@ -37,7 +37,23 @@ def test_quick_baselines_table_has_every_method_and_metric(quick_run):
             assert np.isnan(v) or 0.0 <= v <= 1.0, (name, key, v)
     for name in ("SVM", "LSTM", "FC1+FC2+LSTM"):
         assert 0.0 <= rows[name]["mean"]["auc"] <= 1.0
-    assert "Table V" in out and "F-score" in out
+    assert "Table V" in out and "F-score" in out and "Bouts alarmed" in out
+    for name, row in rows.items():  # bouts: the episodes merged, so never more of them
+        ev = row["events"]
+        assert 0 < ev["bouts"] <= ev["episodes"] and ev["bouts_alarmed"] <= ev["bouts"], (name, ev)
+
+
+def test_networks_are_calibrated_on_validation_only(quick_run):
+    from gaitstab_ros.lab.stability.train import MAX_LOGIT_OFFSET
+
+    _, _, doc = quick_run
+    assert doc["config"]["calibration"] == "validation"
+    for name in ("LSTM", "FC1+FC2+LSTM"):
+        for subject, row in doc["tables"]["baselines"][name]["per_subject"].items():
+            if row["calibration"] == "validation":
+                assert abs(row["logit_offset"]) <= MAX_LOGIT_OFFSET
+            else:  # a fold whose validation split lacks a class keeps its network as trained, and says so
+                assert row["calibration"].startswith("none") and row["logit_offset"] == 0.0
 
 
 def test_networks_report_calibration_and_figures_are_written(quick_run):
@@ -63,5 +79,7 @@ def test_train_rebuilds_a_loadable_bundle(quick_run):
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
     bundle = load_bundle(out / "stability_fc_lstm.json")
     assert bundle.window == 100 and bundle.meta["training"]["train_clips"] > 0
+    assert bundle.meta["training"]["calibration"] == "validation" or \
+        bundle.meta["training"]["calibration"].startswith("none")
     assert bundle.meta["trained_on"]["datasets"][0]["dataset"] == str(tmp / "data")
     assert (out / "SHA256SUMS").is_file()

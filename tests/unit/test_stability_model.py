@@ -10,7 +10,8 @@ from gaitstab_ros.stability.artifact import ModelFileError, load_bundle, save_bu
 from gaitstab_ros.stability.features import IGNORE_LABEL, N_FEATURES, N_RAW, BosModel, Standardizer, make_clips
 from gaitstab_ros.stability.inference import StreamingPredictor, TorchWindowedPredictor, WindowedPredictor
 from gaitstab_ros.stability.model import ModelConfig, build_model
-from gaitstab_ros.lab.stability.train import TrainConfig, predict_clips, predict_sequence, train_model
+from gaitstab_ros.lab.stability.train import (MIN_CALIBRATION_FALL_RISK, TrainConfig, apply_logit_offset,
+                                              fit_logit_offset, predict_clips, predict_sequence, train_model)
 
 ARCHS = [ModelConfig(arch="fc_lstm", hidden=16, layers=2), ModelConfig(arch="lstm", hidden=16, layers=1)]
 
@@ -103,6 +104,37 @@ def test_training_learns_a_separable_problem():
                        TrainConfig(epochs=12, batch_size=32, seed=1, weight_decay=0.0), progress=False)
     for a, b in zip(res.model.state_dict().values(), res2.model.state_dict().values()):
         torch.testing.assert_close(a, b)
+
+
+@pytest.mark.parametrize("shift", [-2.0, 0.0, 1.5])
+def test_the_validation_offset_recovers_a_known_miscalibration(shift):
+    # labels drawn from calibrated probabilities; the model's output is off by -shift log-odds
+    rng = np.random.default_rng(3)
+    z = rng.normal(-2.5, 1.5, 40000)
+    y = (rng.random(z.size) < 1 / (1 + np.exp(-z))).astype(int)
+    off = 1 / (1 + np.exp(-(z - shift)))
+    assert fit_logit_offset(off, y) == pytest.approx(shift, abs=0.06)
+    # NaN frames (outside the valid runs) are ignored, not fitted
+    assert fit_logit_offset(np.r_[off, np.nan], np.r_[y, 1]) == pytest.approx(fit_logit_offset(off, y), abs=1e-5)
+
+
+def test_the_validation_offset_needs_both_classes():
+    p = np.full(500, 0.1)
+    y = np.zeros(500, int)
+    y[:MIN_CALIBRATION_FALL_RISK - 1] = 1
+    assert fit_logit_offset(p, y) is None  # too few Fall Risk frames: no fit
+    y[:MIN_CALIBRATION_FALL_RISK] = 1
+    assert fit_logit_offset(p, y) == pytest.approx(np.log(0.04 / 0.96) - np.log(0.1 / 0.9), abs=1e-4)
+
+
+def test_the_offset_in_the_bias_shifts_the_published_log_odds():
+    torch.manual_seed(0)
+    model = build_model(ModelConfig(hidden=8)).eval()
+    x = np.random.default_rng(0).normal(size=(2, 30, N_FEATURES)).astype(np.float32)
+    p0 = predict_clips(model, x).astype(np.float64)
+    apply_logit_offset(model, 1.25)
+    p1 = predict_clips(model, x).astype(np.float64)
+    np.testing.assert_allclose(np.log(p1 / (1 - p1)) - np.log(p0 / (1 - p0)), 1.25, atol=1e-4)
 
 
 def _bundle(tmp_path, cfg=ModelConfig(hidden=8), window=20):

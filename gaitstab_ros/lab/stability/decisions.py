@@ -44,6 +44,17 @@ def node_states(valid, com_ok, probs, cfg: MonitorConfig, preds=None) -> np.ndar
     return out
 
 
+def merge_close(runs: list[tuple[int, int]], gap: int) -> list[tuple[int, int]]:
+    """``[a, b)`` runs (sorted, disjoint) with fewer than ``gap`` frames between them merged into one."""
+    out: list[tuple[int, int]] = []
+    for a, b in runs:
+        if out and a - out[-1][1] < gap:
+            out[-1] = (out[-1][0], b)
+        else:
+            out.append((a, b))
+    return out
+
+
 @dataclass
 class EventCounts:
     """Event figures summed over sessions (rates from the sums)."""
@@ -51,6 +62,9 @@ class EventCounts:
     episodes: int = 0  # ground-truth Fall Risk episodes (maximal runs of Fall Risk frames)
     alarmed: int = 0  # episodes with a FALL_RISK frame in [onset, end + tolerance)
     delays: list = None  # [s] onset -> first FALL_RISK, per alarmed episode
+    # bouts: episodes less than the tolerance apart merged (a trip or a freeze gives one episode per step)
+    bouts: int = 0
+    bouts_alarmed: int = 0  # bouts with a FALL_RISK frame in [first onset, last end + tolerance)
     false_alarms: int = 0  # FALL_RISK stretches overlapping no episode (± tolerance)
     nuisance_stops: int = 0  # non-SAFE stretches (UNKNOWN or FALL_RISK) starting in Safe walking, away from episodes
     safe_frames: int = 0
@@ -73,6 +87,9 @@ class EventCounts:
             if hit.size:
                 self.alarmed += 1
                 self.delays.append(float(hit[0] * dt))
+        for a, b in merge_close(episodes(y), tol):
+            self.bouts += 1
+            self.bouts_alarmed += int(alarm[a:min(b + tol, len(y))].any())
         for a, b in episodes(alarm.astype(int)):
             if not near[a:b].any():
                 self.false_alarms += 1
@@ -89,6 +106,8 @@ class EventCounts:
         per_min = (lambda k: k / self.safe_minutes) if self.safe_minutes > 0 else (lambda k: float("nan"))
         return {"episodes": self.episodes, "episodes_alarmed": self.alarmed,
                 "episode_recall": self.alarmed / self.episodes if self.episodes else float("nan"),
+                "bouts": self.bouts, "bouts_alarmed": self.bouts_alarmed,
+                "bout_recall": self.bouts_alarmed / self.bouts if self.bouts else float("nan"),
                 "mean_delay_s": float(np.mean(self.delays)) if self.delays else float("nan"),
                 "false_alarms_per_min": per_min(self.false_alarms),
                 "nuisance_stops_per_min": per_min(self.nuisance_stops),

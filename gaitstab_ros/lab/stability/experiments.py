@@ -5,8 +5,8 @@ IV window sizes for the chosen model, V baselines (precision, recall, F-score, a
 figure. Beyond the paper: per-episode recall, alarm delay, false alarms per minute, calibration (ECE).
 
 Per fold: the test subject's sessions are only evaluated; the other subjects' sessions are split in time
-into training (first 80%) and validation (last 20%: model selection, and the alarm's threshold and
-hysteresis); normalisation statistics and augmentation use the training part only.
+into training (first 80%) and validation (last 20%: model selection, the output's calibration, and the
+alarm's threshold and hysteresis); normalisation statistics and augmentation use the training part only.
 
 Frames (issue 14): every frame in the predictor's window is used for training, camera gaps included (the CoM
 age is a feature); frame scores are over the frames the node answers (CoM within the prediction horizon), the
@@ -23,7 +23,7 @@ import numpy as np
 
 from gaitstab_ros.lab.stability.augment import AugmentConfig, augment_session
 from gaitstab_ros.lab.stability.baselines import SvmBaseline, TibiaFootOffsets, fit_bos_model, rule_based_labels
-from gaitstab_ros.stability.features import Standardizer, make_clips
+from gaitstab_ros.stability.features import IGNORE_LABEL, Standardizer, make_clips
 from gaitstab_ros.gait.margins import LabelThresholds
 from gaitstab_ros.stability.alarm import MonitorConfig
 from gaitstab_ros.lab.stability.decisions import EventCounts, node_states
@@ -31,7 +31,8 @@ from gaitstab_ros.stability.features import N_FEATURES, RAW_FEATURES
 from gaitstab_ros.lab.stability.metrics import auc, calibration, frame_metrics, roc_curve
 from gaitstab_ros.stability.model import ModelConfig
 from gaitstab_ros.lab.stability.session_data import SessionData, valid_runs
-from gaitstab_ros.lab.stability.train import TrainConfig, predict_sequence, train_model
+from gaitstab_ros.lab.stability.train import (TrainConfig, TrainResult, apply_logit_offset, fit_logit_offset,
+                                              predict_sequence, train_model)
 
 ARCHITECTURES: dict[str, ModelConfig] = {
     "LSTM l=1 N=256": ModelConfig(arch="lstm", hidden=256, layers=1),
@@ -60,7 +61,9 @@ class ExperimentConfig:
     thresholds: LabelThresholds = LabelThresholds()
     svm_max_train: int = 8000
     seed: int = 0
-    prior_correction: bool = True  # undo the prior shift of augmentation and class weights (train.py)
+    # undo the prior shift of augmentation and class weights (train.py): "validation" fits the output's log-odds
+    # offset on the validation split, "prior" is the Saerens formula from the training prior, "none" keeps it
+    calibration: str = "validation"
     tune_alarm: bool = True  # choose the alarm's threshold and hysteresis on the validation split
     monitor: MonitorConfig = MonitorConfig()  # the node's rules (and the alarm when not tuned)
     # ablation switches (the issue-13 pipeline: horizon 0.2, use_age False, class_weight none, no prior
@@ -70,8 +73,15 @@ class ExperimentConfig:
     # the estimated CoM-BoS margin as an input (features.py ``bos_excess``); False: a constant 0 (ablation)
     use_bos: bool = True
 
+    def __post_init__(self):
+        if self.calibration not in CALIBRATIONS:
+            raise ValueError(f"calibration must be one of {CALIBRATIONS}, not {self.calibration!r}")
+
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+CALIBRATIONS = ("validation", "prior", "none")
 
 
 @dataclass
@@ -175,7 +185,11 @@ def _predict_sessions(model, std: Standardizer, sessions: list[SessionData], win
 
 
 AGE_BINS = ((0.0, 0.1), (0.1, 0.3), (0.3, 0.5), (0.5, 0.99), (0.99, 1.01))  # [s]; 1.0 = the feature's cap
-ALARM_GRID = {"on_threshold": tuple(np.round(np.arange(0.15, 0.91, 0.05), 2)), "off_gap": (0.0, 0.1, 0.2),
+# off_gap up to 0.4: with calibrated outputs the alarm sits higher in probability than with the old prior-corrected
+# ones, and on_threshold - 0.2 could no longer express the hysteresis of the alarm before (0.3 / 0.1 there is about
+# 0.76 / 0.45 after the calibration shift of +2.0 log-odds; on the shipped model's validation split 12 episodes
+# against 10 with the best of the old grid, at the same 3 false alarms)
+ALARM_GRID = {"on_threshold": tuple(np.round(np.arange(0.15, 0.91, 0.05), 2)), "off_gap": (0.0, 0.1, 0.2, 0.3, 0.4),
               "min_off_frames": (4, 8, 16), "min_on_frames": (1, 2, 3)}
 MAX_FALSE_ALARMS_PER_MIN = 1.0  # the tuning's constraint on the validation split (the issue's target)
 
@@ -279,8 +293,9 @@ def _score(sessions: list[SessionData], probs=None, preds=None, monitor: Monitor
     return out
 
 
-EVENT_KEYS = ("episodes", "episodes_alarmed", "episode_recall", "mean_delay_s", "false_alarms_per_min",
-              "nuisance_stops_per_min", "unknown_share_of_safe", "safe_minutes")
+EVENT_KEYS = ("episodes", "episodes_alarmed", "episode_recall", "bouts", "bouts_alarmed", "bout_recall",
+              "mean_delay_s", "false_alarms_per_min", "nuisance_stops_per_min", "unknown_share_of_safe",
+              "safe_minutes")
 
 
 def reference_prior(sessions: list[SessionData]) -> float:
@@ -289,16 +304,51 @@ def reference_prior(sessions: list[SessionData]) -> float:
     return float(np.mean(y == 1)) if len(y) else 0.5
 
 
+@dataclass
+class TrainedSplit:
+    """A network trained and calibrated on one split, with its calibrated validation probabilities."""
+
+    result: TrainResult
+    val_probs: list[np.ndarray]  # per validation session, P(Fall Risk) per frame (NaN outside the valid runs)
+    calibration: str  # what was done: "validation", "prior", "none", or why the validation fit was not made
+    train_clips: int
+    val_clips: int
+    train_fall_risk_share: float | None  # of the (augmented) training clips' frames
+
+
+def train_and_calibrate(split: "Fold | TrainingSplit", model_cfg: ModelConfig, cfg: ExperimentConfig, window: int,
+                        progress: bool = True, desc: str = "train") -> TrainedSplit:
+    """Train on ``split``'s training clips (epoch selected on its validation clips), then calibrate the Fall
+    Risk log-odds as ``cfg.calibration`` says: "validation" fits the offset on the validation split's answered
+    frames (valid, CoM within the horizon), each scored as the node would (the window ending there)."""
+    xt, yt, xv, yv = training_clips(split, cfg, window)
+    res = train_model(model_cfg, xt, yt, xv, yv, cfg.train, progress=progress, desc=desc,
+                      reference_prior=reference_prior(split.train) if cfg.calibration == "prior" else None)
+    val_probs = _predict_sessions(res.model, split.standardizer, split.val, window)
+    done = cfg.calibration
+    if cfg.calibration == "validation":
+        offset = fit_logit_offset(np.concatenate([p[s.com_ok] for s, p in zip(split.val, val_probs)]),
+                                  np.concatenate([s.labels[s.com_ok] for s in split.val]))
+        if offset is None:
+            done = "none (the validation split has too few frames of a class to fit an offset)"
+        else:
+            apply_logit_offset(res.model, offset)
+            res.logit_offset = offset
+            val_probs = _predict_sessions(res.model, split.standardizer, split.val, window)
+    labels = yt[yt != IGNORE_LABEL]
+    return TrainedSplit(res, val_probs, done, int(len(xt)), int(len(xv)),
+                        float(np.mean(labels)) if len(labels) else None)
+
+
 def run_nn_fold(fold: Fold, model_cfg: ModelConfig, cfg: ExperimentConfig, window: int | None = None,
                 progress: bool = True) -> tuple[dict, object]:
     window = cfg.window if window is None else window
-    xt, yt, xv, yv = training_clips(fold, cfg, window)
-    res = train_model(model_cfg, xt, yt, xv, yv, cfg.train, progress=progress,
-                      desc=f"{model_cfg.arch} N={model_cfg.hidden} l={model_cfg.layers} T={window} test={fold.test_subject}",
-                      reference_prior=reference_prior(fold.train) if cfg.prior_correction else None)
+    tr = train_and_calibrate(fold, model_cfg, cfg, window, progress,
+                             f"{model_cfg.arch} N={model_cfg.hidden} l={model_cfg.layers} T={window} test={fold.test_subject}")
+    res = tr.result
     monitor = cfg.monitor
     if cfg.tune_alarm:
-        monitor, _ = tune_alarm(fold.val, _predict_sessions(res.model, fold.standardizer, fold.val, window), monitor)
+        monitor, _ = tune_alarm(fold.val, tr.val_probs, monitor)
     probs = _predict_sessions(res.model, fold.standardizer, fold.test, window)
     scores = _score(fold.test, probs=probs, monitor=monitor)
     if cfg.tune_alarm:  # what the fixed default alarm would have done with the same model (ablation)
@@ -308,7 +358,8 @@ def run_nn_fold(fold: Fold, model_cfg: ModelConfig, cfg: ExperimentConfig, windo
     legs_only = _score(fold.test, probs=probs, monitor=replace(monitor, alarm_beyond_horizon=True))
     scores["alarm_beyond_horizon"] = {k: legs_only[k] for k in EVENT_KEYS}
     scores["best_epoch"] = res.best_epoch
-    scores["train_clips"] = int(len(xt))
+    scores["train_clips"] = tr.train_clips
+    scores["calibration"] = tr.calibration
     scores["fall_risk_weight"] = res.fall_risk_weight
     scores["logit_offset"] = res.logit_offset
     return scores, res.model
@@ -373,15 +424,18 @@ def pool_events(f: list[dict]) -> dict:
               "mean_delay_s": float(np.mean(delays)) if delays else float("nan"),
               "false_alarms_per_min": sum(v["false_alarms_per_min"] * v["safe_minutes"] for v in f) / safe_min,
               "nuisance_stops_per_min": sum(v["nuisance_stops_per_min"] * v["safe_minutes"] for v in f) / safe_min,
+              "bouts": sum(v.get("bouts", 0) for v in f),
+              "bouts_alarmed": sum(v.get("bouts_alarmed", 0) for v in f),
               "unknown_share_of_safe": float(np.average([v["unknown_share_of_safe"] for v in f],
                                                         weights=[v["safe_minutes"] for v in f])),
               "safe_minutes": safe_min}
+    pooled["bout_recall"] = pooled["bouts_alarmed"] / pooled["bouts"] if pooled["bouts"] else float("nan")
     return pooled
 
 
 def _events_line(summary: dict) -> str:
     e = summary["events"]
-    return (f"episodes {e['episodes_alarmed']}/{e['episodes']}, delay {e['mean_delay_s']:.2f} s, "
+    return (f"episodes {e['episodes_alarmed']}/{e['episodes']} (bouts {e['bouts_alarmed']}/{e['bouts']}), delay {e['mean_delay_s']:.2f} s, "
             f"{e['false_alarms_per_min']:.2f} false alarms and {e['nuisance_stops_per_min']:.2f} nuisance stops per "
             f"Safe min, UNKNOWN {100 * e['unknown_share_of_safe']:.1f} % of Safe frames")
 

@@ -60,6 +60,7 @@ def baselines_table(rows: dict[str, dict]) -> str:
         lines.append("| " + " | ".join([label] + ours + paper) + " |")
     # event figures: what the node would publish, pooled over the folds (every episode counts once)
     ev = [("episodes_alarmed", "Episodes alarmed", lambda v: f"{v:d}"), ("episode_recall", "Episode recall", _pct),
+          ("bouts_alarmed", "Bouts alarmed (episodes < 0.5 s apart merged)", lambda v: f"{v:d}"),
           ("mean_delay_s", "Alarm delay [s]", lambda v: f"{v:.2f}"),
           ("false_alarms_per_min", "False alarms / min Safe", lambda v: f"{v:.2f}"),
           ("nuisance_stops_per_min", "Nuisance stops / min Safe", lambda v: f"{v:.2f}"),
@@ -69,8 +70,8 @@ def baselines_table(rows: dict[str, dict]) -> str:
         for n in rows:
             src = rows[n]["mean"] if key == "ece" else rows[n].get("events", {})
             v = src.get(key)
-            if key == "episodes_alarmed" and v is not None:
-                vals.append(f"{v} / {rows[n]['events']['episodes']}")
+            if key in ("episodes_alarmed", "bouts_alarmed") and v is not None:
+                vals.append(f"{v} / {rows[n]['events'][key.split('_')[0]]}")
                 continue
             vals.append("–" if v is None or not np.isfinite(v) else fmt(v))
         lines.append("| " + " | ".join([label] + vals + ["–"] * len(rows)) + " |")

@@ -23,11 +23,9 @@ from gaitstab_ros.stability.artifact import (FORMAT_VERSION, ModelFileError, arr
                                             load_bundle, read_arrays, read_card, save_bundle, state_arrays,
                                             verify_card_checksum, verify_file, write_arrays, write_card)
 from gaitstab_ros.lab.stability.experiments import (ARCHITECTURES, CHOSEN, ExperimentConfig, _predict_sessions,
-                                               reference_prior, split_for_training, training_clips, tune_alarm)
-from gaitstab_ros.stability.features import IGNORE_LABEL
+                                               split_for_training, train_and_calibrate, tune_alarm)
 from gaitstab_ros.stability.model import ModelConfig, build_model
 from gaitstab_ros.lab.stability.session_data import SessionData
-from gaitstab_ros.lab.stability.train import train_model
 
 MODEL_NAME = "stability_fc_lstm"
 
@@ -36,27 +34,26 @@ def train_shipped(sessions: list[SessionData], out: Path, cfg: ExperimentConfig,
                   data_info: dict | None = None) -> dict:
     fold = split_for_training(sessions, cfg, np.random.default_rng(cfg.seed))
     model_cfg = ARCHITECTURES[CHOSEN]
-    xt, yt, xv, yv = training_clips(fold, cfg, cfg.window)
     t0 = time.monotonic()
-    res = train_model(model_cfg, xt, yt, xv, yv, cfg.train, progress=progress, desc="train shipped model",
-                      reference_prior=reference_prior(fold.train) if cfg.prior_correction else None)
+    tr = train_and_calibrate(fold, model_cfg, cfg, cfg.window, progress, "train shipped model")
+    res = tr.result
     alarm, val_events = cfg.monitor, None
     if cfg.tune_alarm:
-        alarm, val_events = tune_alarm(fold.val, _predict_sessions(res.model, fold.standardizer, fold.val, cfg.window),
-                                       cfg.monitor)
+        alarm, val_events = tune_alarm(fold.val, tr.val_probs, cfg.monitor)
     meta = {
         "name": MODEL_NAME,
         "architecture": CHOSEN,
         "trained_on": data_info or {},
         "training": {**cfg.train.to_dict(), "window": cfg.window, "stride": cfg.stride,
                      "augment": asdict(cfg.augment), "thresholds": asdict(cfg.thresholds),
-                     "train_clips": int(len(xt)), "val_clips": int(len(xv)), "best_epoch": res.best_epoch,
-                     "fall_risk_weight": res.fall_risk_weight, "logit_offset": res.logit_offset,
+                     "train_clips": tr.train_clips, "val_clips": tr.val_clips, "best_epoch": res.best_epoch,
+                     "fall_risk_weight": res.fall_risk_weight, "calibration": tr.calibration,
+                     "logit_offset": res.logit_offset,
                      "history": res.history, "wall_s": round(time.monotonic() - t0, 1)},
         "subjects": sorted({s.subject for s in sessions}),
         # chosen on the validation split: config/stability_predictor.yaml carries these values
         "alarm": _alarm_entry(alarm, val_events),
-        "train_label_share_fall_risk": float(np.mean(yt[yt != IGNORE_LABEL])) if len(yt) else None,
+        "train_label_share_fall_risk": tr.train_fall_risk_share,
         "software": {"torch": torch.__version__, "python": platform.python_version()},
     }
     weights, card = save_bundle(out, MODEL_NAME, res.model, model_cfg, fold.standardizer, cfg.window, meta)
@@ -78,9 +75,7 @@ def retune_alarm(sessions: list[SessionData], out: Path, cfg: ExperimentConfig) 
     card = Path(out) / f"{MODEL_NAME}.json"
     bundle = load_bundle(card)
     fold = split_for_training(sessions, cfg, np.random.default_rng(cfg.seed))
-    if not np.allclose(fold.standardizer.mean, bundle.standardizer.mean) or not np.allclose(
-            fold.standardizer.std, bundle.standardizer.std) or fold.standardizer.bos != bundle.standardizer.bos:
-        raise ValueError(f"{card} was not trained on these sessions (normalisation differs): train it again")
+    check_trained_on(bundle, fold, card)
     alarm, val_events = tune_alarm(fold.val, _predict_sessions(bundle.model, fold.standardizer, fold.val, bundle.window),
                                    cfg.monitor)
     doc = json.loads(card.read_text())
@@ -88,6 +83,15 @@ def retune_alarm(sessions: list[SessionData], out: Path, cfg: ExperimentConfig) 
     card.write_text(json.dumps(doc, indent=2, sort_keys=False) + "\n")
     write_checksums(Path(out))
     return doc["alarm"]
+
+
+def check_trained_on(bundle, split, card) -> None:
+    """ValueError unless ``bundle``'s normalisation (statistics and BoS model) is the one of ``split``, the
+    training split it is said to come from."""
+    s = split.standardizer
+    if not np.allclose(s.mean, bundle.standardizer.mean) or not np.allclose(s.std, bundle.standardizer.std) \
+            or s.bos != bundle.standardizer.bos:
+        raise ValueError(f"{card} was not trained on these sessions (normalisation differs): train it again")
 
 
 def write_checksums(folder: Path) -> Path:

@@ -6,10 +6,20 @@ of 256 clips, cross-entropy at every time step.
 Beyond the paper (issue 14): Fall Risk frames are rare (8 % of the benchmark), so the cross-entropy can weight
 the classes (``class_weight``: "balanced" weights Fall Risk by n_safe / n_fall_risk of the training clips,
 "sqrt" by its square root). Weights and augmentation both move the prior the network learns away from the
-real one; ``reference_prior`` (the Fall Risk share of the *unaugmented* training frames) undoes that after
-training: the log-odds shift between the prior seen in training (weighted) and the reference is added to
-the output layer's Fall Risk bias (prior correction, Saerens et al. 2002), so the published probability is
-for the real prior and nothing changes at inference. Seeded and reproducible on a given machine (fixed thread
+real one. Two ways to undo that, both a shift of the output layer's Fall Risk bias (so nothing changes at
+inference):
+
+- ``reference_prior`` (the Fall Risk share of the *unaugmented* training frames): the log-odds shift between
+  the prior seen in training (weighted) and the reference (prior correction, Saerens et al. 2002). It assumes
+  that weights and augmentation change only the prior, not what the frames look like in each class, and that
+  the kept epoch is calibrated to the training prior. Neither holds here: the epoch is selected on the
+  *unweighted* validation loss, which already favours outputs calibrated to the real prior, and on the
+  validation frames the formula's shift (-2.1 log-odds for the shipped model of 18 Dec) was answered by a
+  fitted one of +2.0 (docs/results.md, "Calibration on validation").
+- :func:`fit_logit_offset`: the shift that maximises the likelihood of the validation frames' labels, as the
+  node would score them (the default of the experiments and of ``gaitstab train``).
+
+Seeded and reproducible on a given machine (fixed thread
 count, deterministic algorithms). Model selection keeps the epoch with the lowest loss on a validation
 split made from the *training* subjects only; the caller never passes the test subject here.
 """
@@ -80,6 +90,35 @@ def prior_offset(y_train: np.ndarray, weight: float, reference_prior: float) -> 
     if n1 <= 0 or n0 <= 0:
         return 0.0
     return _logit(reference_prior) - _logit(n1 / (n0 + n1))
+
+
+MIN_CALIBRATION_FALL_RISK = 20  # Fall Risk frames a validation split needs for a fitted offset
+MAX_LOGIT_OFFSET = 8.0  # |offset| bound [log-odds]: beyond it the fit is degenerate (nearly separable frames)
+
+
+def fit_logit_offset(probs: np.ndarray, labels: np.ndarray) -> float | None:
+    """The log-odds shift ``d`` that maximises the likelihood of ``labels`` (0/1) under
+    sigmoid(logit(``probs``) + d): an intercept-only (Platt) recalibration. ``None`` when the frames hold fewer
+    than :data:`MIN_CALIBRATION_FALL_RISK` Fall Risk or Safe frames (no fit; the caller keeps the model as it
+    is). Convex in ``d``; bounded to ±:data:`MAX_LOGIT_OFFSET`."""
+    from scipy.optimize import minimize_scalar
+
+    p = np.asarray(probs, np.float64).reshape(-1)
+    y = np.asarray(labels).reshape(-1).astype(np.float64)
+    keep = np.isfinite(p)
+    p, y = p[keep], y[keep]
+    n1 = float(y.sum())
+    if n1 < MIN_CALIBRATION_FALL_RISK or len(y) - n1 < MIN_CALIBRATION_FALL_RISK:
+        return None
+    z = np.log(np.clip(p, 1e-7, 1 - 1e-7)) - np.log(np.clip(1 - p, 1e-7, 1 - 1e-7))
+
+    def nll(d: float) -> float:  # mean negative log-likelihood, written stably: log(1 + e^-s) = logaddexp(0, -s)
+        s = z + d
+        return float(np.mean(y * np.logaddexp(0.0, -s) + (1 - y) * np.logaddexp(0.0, s)))
+
+    r = minimize_scalar(nll, bounds=(-MAX_LOGIT_OFFSET, MAX_LOGIT_OFFSET), method="bounded",
+                        options={"xatol": 1e-6})
+    return float(r.x)
 
 
 def apply_logit_offset(model: nn.Module, offset: float) -> None:
