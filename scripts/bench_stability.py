@@ -43,7 +43,6 @@ def main() -> int:
     s = build_session(bag, LegTrackerConfig.from_file(config_dir() / "leg_tracker.yaml"),
                       com_config.load(config_dir() / "com_estimator.yaml"))
     runs = [(a, b) for a, b in valid_runs(s.valid, bundle.window)]
-    seq = np.concatenate([s.features[a:b] for a, b in runs])
     torch.set_num_threads(1)
     out = {"cpu_affinity": sorted(os.sched_getaffinity(0)), "load_avg": os.getloadavg(), "window": bundle.window,
            "model": bundle.config.to_dict()}

@@ -74,10 +74,8 @@ def run(args: argparse.Namespace) -> int:
 
     from gaitstab_ros.lab.stability import experiments as ex
     from gaitstab_ros.lab.stability.dataset import load_dataset
-    from gaitstab_ros.stability.model import ModelConfig
     from gaitstab_ros.lab.stability.report import (PAPER_TABLE_III_MEAN, PAPER_TABLE_IV_MEAN, baselines_table,
                                                per_subject_table, reliability_figure, roc_figure)
-    from gaitstab_ros.lab.stability.train import TrainConfig
 
     ensure_dataset(args.data, remake_stale=args.data == DEFAULT_DATA)
     try:

@@ -67,7 +67,6 @@ def run(args: argparse.Namespace) -> int:
     from gaitstab_ros.lab.stability.dataset import load_dataset
     from gaitstab_ros.lab.stability.experiments import ExperimentConfig
     from gaitstab_ros.lab.stability.shipping import train_shipped
-    from gaitstab_ros.lab.stability.train import TrainConfig
 
     folders = args.data
     if folders is None:
