@@ -25,6 +25,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reliability", type=Path, default=None,
                    help="write the reliability diagram (PNG) of the networks here")
     p.add_argument("--threads", type=int, default=2, help="torch threads for training (default 2)")
+    p.add_argument("--save-probs", type=Path, default=None, metavar="DIR",
+                   help="write every network fold's per-frame P(Fall Risk) on its validation and test sessions here "
+                        "(one .npz per method, window and test subject), for alarm studies without retraining")
 
 
 def ensure_dataset(path: Path, seed: int = 0, remake_stale: bool = False, profile: str | None = None,
@@ -94,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
     tables = ["architectures", "windows", "baselines"] if args.table == "all" else [args.table]
     print(f"experiments on {len(sessions)} sessions ({', '.join(sorted({s.subject for s in sessions}))}), "
           f"tables {tables}, {epochs} epochs{' (QUICK)' if args.quick else ''}", flush=True)
-    res = ex.run_experiments(sessions, tables, cfg)
+    res = ex.run_experiments(sessions, tables, cfg, save_probs=args.save_probs)
     res["quick"] = bool(args.quick)
     subjects = res["subjects"]
     t = res["tables"]

@@ -19,7 +19,7 @@ def quick_run(tmp_path_factory):
                           "--out", str(data)], check=True, capture_output=True, timeout=300)
     res = subprocess.run(cli + ["experiments", "--data", str(data), "--table", "baselines", "--quick",
                                 "--threads", "1", "--json", str(tmp / "r.json"), "--roc", str(tmp / "roc.png"),
-                                "--reliability", str(tmp / "rel.png")],
+                                "--reliability", str(tmp / "rel.png"), "--save-probs", str(tmp / "probs")],
                          capture_output=True, text=True, timeout=540)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     return tmp, res.stdout, json.loads((tmp / "r.json").read_text())
@@ -66,6 +66,18 @@ def test_networks_report_calibration_and_figures_are_written(quick_run):
     assert "reliability" not in doc["tables"]["baselines"]["SVM"]["per_subject"][doc["subjects"][0]]
     for png in ("roc.png", "rel.png"):
         assert (tmp / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_saved_probabilities_are_the_folds_scores(quick_run):
+    tmp, _, doc = quick_run
+    files = sorted(p.name for p in (tmp / "probs").iterdir())
+    assert len(files) == 2 * len(doc["subjects"])  # the two networks, one file per test subject
+    for f in files:
+        z = np.load(tmp / "probs" / f)
+        assert any(k.startswith("val") for k in z.files) and any(k.startswith("test") for k in z.files)
+        for k in z.files:
+            p = z[k]
+            assert np.all(np.isnan(p) | ((p >= 0) & (p <= 1))), (f, k)
 
 
 def test_train_rebuilds_a_loadable_bundle(quick_run):

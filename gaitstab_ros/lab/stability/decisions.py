@@ -19,10 +19,11 @@ from gaitstab_ros.gait.margins import episodes
 from gaitstab_ros.lab.stability.session_data import valid_runs
 
 
-def node_states(valid, com_ok, probs, cfg: MonitorConfig, preds=None) -> np.ndarray:
+def node_states(valid, com_ok, probs, cfg: MonitorConfig, preds=None, hysteresis=None) -> np.ndarray:
     """(n,) SAFE / FALL_RISK / UNKNOWN. ``probs``: P(Fall Risk) per frame computed over each valid run from
     its start (as the node's window); or ``preds`` (0/1 per frame) for a per-frame classifier (no warm-up,
-    no hysteresis)."""
+    no hysteresis). ``hysteresis``: a factory of the on/off rule per valid run (default: the node's
+    :class:`Hysteresis` from ``cfg``), for alarm studies."""
     valid = np.asarray(valid, bool)
     com_ok = np.asarray(com_ok, bool) & valid
     out = np.full(len(valid), UNKNOWN, np.int64)
@@ -30,7 +31,8 @@ def node_states(valid, com_ok, probs, cfg: MonitorConfig, preds=None) -> np.ndar
         if preds is not None:
             alarm = np.asarray(preds[a:b]).astype(bool)
         else:
-            h = Hysteresis(cfg.on_threshold, cfg.off_threshold, cfg.min_off_frames, cfg.min_on_frames)
+            h = hysteresis() if hysteresis is not None else Hysteresis(cfg.on_threshold, cfg.off_threshold,
+                                                                       cfg.min_off_frames, cfg.min_on_frames)
             alarm = np.zeros(b - a, bool)
             for k, p in enumerate(np.asarray(probs[a:b], float)):
                 if k + 1 >= cfg.warmup_frames:

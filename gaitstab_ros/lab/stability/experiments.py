@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -194,6 +195,21 @@ ALARM_GRID = {"on_threshold": tuple(np.round(np.arange(0.15, 0.91, 0.05), 2)), "
 MAX_FALSE_ALARMS_PER_MIN = 1.0  # the tuning's constraint on the validation split (the issue's target)
 
 
+def alarm_score(sessions: list[SessionData], probs: list[np.ndarray], cfg: MonitorConfig,
+                hysteresis=None) -> tuple[tuple, dict]:
+    """The tuning's sort key of one alarm on a validation split (higher is better; :func:`tune_alarm`) and its
+    event figures. ``hysteresis``: as :func:`decisions.node_states`'s (default: the node's)."""
+    ev = EventCounts()
+    for s, p in zip(sessions, probs):
+        ev.add(s.labels, node_states(s.valid, s.com_ok, p, cfg, hysteresis=hysteresis), s.dt)
+    e = ev.summary()
+    fa = e["false_alarms_per_min"] if np.isfinite(e["false_alarms_per_min"]) else 0.0
+    rec = e["episode_recall"] if np.isfinite(e["episode_recall"]) else 0.0
+    # the budget as a count: on a 45-s split "1 per minute" allows one false alarm, not none
+    ok = ev.false_alarms <= max(1, int(MAX_FALSE_ALARMS_PER_MIN * ev.safe_minutes))
+    return (ok, rec if ok else -fa, -fa, -round(e["nuisance_stops_per_min"], 6)), e
+
+
 def tune_alarm(sessions: list[SessionData], probs: list[np.ndarray], base: MonitorConfig) -> tuple[MonitorConfig, dict]:
     """The alarm threshold and hysteresis for ``sessions`` (a validation split): the most episodes alarmed
     with at most ``MAX_FALSE_ALARMS_PER_MIN`` false alarms per Safe minute (as a count over the split's Safe
@@ -210,15 +226,7 @@ def tune_alarm(sessions: list[SessionData], probs: list[np.ndarray], base: Monit
             for k, j in ((k, j) for k in ALARM_GRID["min_off_frames"] for j in ALARM_GRID["min_on_frames"]):
                 cfg = replace(base, on_threshold=float(on), off_threshold=float(off), min_off_frames=int(k),
                               min_on_frames=int(j))
-                ev = EventCounts()
-                for s, p in zip(sessions, probs):
-                    ev.add(s.labels, node_states(s.valid, s.com_ok, p, cfg), s.dt)
-                e = ev.summary()
-                fa = e["false_alarms_per_min"] if np.isfinite(e["false_alarms_per_min"]) else 0.0
-                rec = e["episode_recall"] if np.isfinite(e["episode_recall"]) else 0.0
-                # the budget as a count: on a 45-s split "1 per minute" allows one false alarm, not none
-                ok = ev.false_alarms <= max(1, int(MAX_FALSE_ALARMS_PER_MIN * ev.safe_minutes))
-                key = (ok, rec if ok else -fa, -fa, -round(e["nuisance_stops_per_min"], 6))
+                key, e = alarm_score(sessions, probs, cfg)
                 scored.append((key, cfg, e))
     best_key = max(k for k, _, _ in scored)
     tied = [(c, e) for k, c, e in scored if k == best_key]
@@ -340,8 +348,16 @@ def train_and_calibrate(split: "Fold | TrainingSplit", model_cfg: ModelConfig, c
                         float(np.mean(labels)) if len(labels) else None)
 
 
+def probs_file(folder: Path, model_cfg: ModelConfig, window: int, test_subject: str) -> Path:
+    """Where ``run_nn_fold(save_probs=folder)`` writes one fold's probabilities."""
+    return Path(folder) / f"{model_cfg.arch}_N{model_cfg.hidden}_l{model_cfg.layers}_T{window}_{test_subject}.npz"
+
+
 def run_nn_fold(fold: Fold, model_cfg: ModelConfig, cfg: ExperimentConfig, window: int | None = None,
-                progress: bool = True) -> tuple[dict, object]:
+                progress: bool = True, save_probs: Path | None = None) -> tuple[dict, object]:
+    """Train, calibrate and tune on the fold's training subjects, score on its test subject. ``save_probs``: a
+    folder for the calibrated P(Fall Risk) per frame of every validation (``val0``, ...) and test (``test0``,
+    ...) session, in the fold's order (:func:`probs_file`)."""
     window = cfg.window if window is None else window
     tr = train_and_calibrate(fold, model_cfg, cfg, window, progress,
                              f"{model_cfg.arch} N={model_cfg.hidden} l={model_cfg.layers} T={window} test={fold.test_subject}")
@@ -350,6 +366,11 @@ def run_nn_fold(fold: Fold, model_cfg: ModelConfig, cfg: ExperimentConfig, windo
     if cfg.tune_alarm:
         monitor, _ = tune_alarm(fold.val, tr.val_probs, monitor)
     probs = _predict_sessions(res.model, fold.standardizer, fold.test, window)
+    if save_probs is not None:
+        Path(save_probs).mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(probs_file(save_probs, model_cfg, window, fold.test_subject),
+                            **{f"val{i}": p for i, p in enumerate(tr.val_probs)},
+                            **{f"test{i}": p for i, p in enumerate(probs)})
     scores = _score(fold.test, probs=probs, monitor=monitor)
     if cfg.tune_alarm:  # what the fixed default alarm would have done with the same model (ablation)
         untuned = _score(fold.test, probs=probs, monitor=cfg.monitor)
@@ -441,7 +462,7 @@ def _events_line(summary: dict) -> str:
 
 
 def run_experiments(sessions: list[SessionData], tables: list[str], cfg: ExperimentConfig = ExperimentConfig(),
-                    progress: bool = True, log=print) -> dict:
+                    progress: bool = True, log=print, save_probs: Path | None = None) -> dict:
     t0 = time.monotonic()
     folds = make_folds(sessions, cfg)
     results: dict = {"config": cfg.to_dict(), "subjects": [f.test_subject for f in folds], "tables": {}}
@@ -452,7 +473,7 @@ def run_experiments(sessions: list[SessionData], tables: list[str], cfg: Experim
         if key not in nn_cache:
             per = {}
             for f in folds:
-                per[f.test_subject], _ = run_nn_fold(f, ARCHITECTURES[name], cfg, window, progress)
+                per[f.test_subject], _ = run_nn_fold(f, ARCHITECTURES[name], cfg, window, progress, save_probs)
             nn_cache[key] = _summarise(per)
             log(f"  {name} T={window}: mean AUC {nn_cache[key]['mean']['auc']:.3f} "
                 f"F {nn_cache[key]['mean']['f_score']:.3f} ({time.monotonic() - t0:.0f} s); {_events_line(nn_cache[key])}")
