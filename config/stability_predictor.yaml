@@ -6,10 +6,12 @@
     threads: 1
     # the alarm: chosen by `gaitstab train` on the validation split (the last 20 % of every training session;
     # models/stability_fc_lstm.json, "alarm"), never on test data
-    on_threshold: 0.75
-    off_threshold: 0.35
-    min_off_frames: 16
-    min_on_frames: 1
+    on_threshold: 0.8
+    off_threshold: 0.7
+    min_off_frames: 8
+    min_on_frames: 3
+    evidence_level: 0.2
+    evidence_threshold: 16.0
     warmup_frames: 40
     max_input_age: 0.25
     pair_timeout: 0.1

@@ -5,7 +5,8 @@ model bundle is loaded and verified at start; a missing or corrupt model ends th
 message and a non-zero exit, so the launcher reports it (a required node).
 
 Parameters: ``gaitstab_ros.stability.config`` (``StabilityConfig``, ``config/stability_predictor.yaml``), all
-read-only but the alarm's threshold and hysteresis (on_threshold, off_threshold, min_off_frames, min_on_frames):
+read-only but the alarm's threshold and hysteresis (on_threshold, off_threshold, min_off_frames, min_on_frames,
+evidence_level, evidence_threshold):
 ``ros2 param set /stability_predictor on_threshold 0.45`` is validated by the same specs and checks as at start
 (a value that breaks off_threshold <= on_threshold is refused with the reason), logged at INFO (old -> new) and
 applied to the running monitor at once, from the next frame on.

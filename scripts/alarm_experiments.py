@@ -32,9 +32,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from gaitstab_ros.lab.stability.dataset import load_dataset  # noqa: E402
-from gaitstab_ros.lab.stability.experiments import (ARCHITECTURES, CHOSEN, PLAIN_LSTM, ExperimentConfig, Fold,  # noqa: E402
-                                               _summarise, make_folds, run_nn_fold, run_rule_fold, run_svm_fold,
-                                               split_for_training, variant)
+from gaitstab_ros.lab.stability.experiments import (ALARM_KEYS, ARCHITECTURES, CHOSEN, PLAIN_LSTM,  # noqa: E402
+                                                    ExperimentConfig, Fold, _summarise, make_folds, run_nn_fold,
+                                                    run_rule_fold, run_svm_fold, split_for_training, variant)
 
 ISSUE13 = dict(drop_beyond=0.2, use_age=False, calibration="none", tune_alarm=False)
 # name -> (experiment settings, class weight, {row name: monitor changes evaluated on the same models})
@@ -130,8 +130,7 @@ def heldout(args) -> dict:
         bundle = load_bundle(args.model)
         check_trained_on(bundle, sp, args.model)
         a = json.loads(Path(args.model).read_text())["alarm"]
-        mon = replace(cfg.monitor, **{k: a[k] for k in ("on_threshold", "off_threshold", "min_off_frames",
-                                                         "min_on_frames")})
+        mon = replace(cfg.monitor, **{k: a[k] for k in ALARM_KEYS if k in a})
         probs = _predict_sessions(bundle.model, bundle.standardizer, fold.test, bundle.window)
         return {**_score(fold.test, probs=probs, monitor=mon), "model": str(args.model)}
 

@@ -1,15 +1,13 @@
 #!/usr/bin/env python3
-"""Alarm study (issue 14, lab only; the node does not have it): does an evidence-accumulating on-rule catch
-the bouts that the threshold misses?
+"""Alarm study (issue 14): does the evidence-accumulating on-rule catch the bouts that the threshold misses?
 
 A freeze gives a Fall Risk episode at each of several steps, with moderate probabilities at each (0.5-0.6
-where the chosen on-threshold is 0.75). The node's hysteresis turns on only above ``on_threshold``. The variant
-also turns on once a CUSUM of the log-odds above a reference level reaches a threshold:
-``E_t = max(0, E_{t-1} + logit(p_t) - logit(level))``, on at ``E_t >= threshold``, with E cleared when the
-alarm turns off. Several moderate peaks then add up; one does not.
+where the on-threshold chosen without it is 0.75). ``stability.alarm.Hysteresis`` with ``evidence_threshold`` > 0
+also turns on once a CUSUM of the log-odds above ``evidence_level`` reaches it: several moderate peaks add up;
+one does not.
 
-Both rules are tuned per fold on the validation split with the same objective and tie-breaks as the shipped
-tuning (``experiments.alarm_score``), and scored on the test subject. The networks are not retrained: their
+Both rules, "plain" (the evidence rule off) and "evidence" (``ALARM_GRID["evidence"]``), are tuned per fold on the
+validation split by ``experiments.tune_alarm`` and scored on the test subject. The networks are not retrained: their
 per-frame probabilities come from ``gaitstab experiments --save-probs DIR`` (the same folds; a check compares
 the plain rule's pooled figures with that run's JSON). ``--heldout`` also scores the shipped model on the
 held-out seed, with the alarm tuned on the shipped model's validation split.
@@ -23,10 +21,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -37,78 +33,21 @@ sys.path.insert(0, str(ROOT))
 from gaitstab_ros.lab.stability import experiments as ex  # noqa: E402
 from gaitstab_ros.lab.stability.dataset import load_dataset  # noqa: E402
 from gaitstab_ros.lab.stability.decisions import EventCounts, node_states  # noqa: E402
-from gaitstab_ros.stability.alarm import Hysteresis  # noqa: E402
-
-LEVELS = (0.2, 0.3, 0.4, 0.5)  # the CUSUM's reference probability
-THRESHOLDS = (2.0, 4.0, 8.0, 16.0)  # [log-odds] accumulated above it
-
-
-def _logit(p: float) -> float:
-    p = min(max(p, 1e-6), 1.0 - 1e-6)
-    return math.log(p / (1.0 - p))
-
-
-class EvidenceHysteresis(Hysteresis):
-    """:class:`Hysteresis`, also switched on when the CUSUM of logit(p) - logit(``level``) reaches
-    ``threshold``; the off-rule is the hysteresis's, and turning off clears the evidence."""
-
-    def __init__(self, on_threshold, off_threshold, min_off_frames, min_on_frames, level: float, threshold: float):
-        self.ref, self.threshold = _logit(level), threshold
-        super().__init__(on_threshold, off_threshold, min_off_frames, min_on_frames)
-
-    def reset(self) -> None:
-        super().reset()
-        self.evidence = 0.0
-
-    def step(self, p: float) -> bool:
-        was = self.alarm
-        self.evidence = max(0.0, self.evidence + _logit(p) - self.ref)
-        on = super().step(p)
-        if not on and self.evidence >= self.threshold:
-            self.alarm, self._below, on = True, 0, True
-        if was and not on:
-            self.evidence = 0.0
-        return on
-
-
-def _factory(cfg, evidence):
-    if evidence is None:
-        return None
-    level, threshold = evidence
-    return lambda: EvidenceHysteresis(cfg.on_threshold, cfg.off_threshold, cfg.min_off_frames, cfg.min_on_frames,
-                                      level, threshold)
-
 
 def tune(sessions, probs, base, evidence_grid):
-    """The shipped tuning (ex.tune_alarm's objective and tie-breaks), over the hysteresis grid times
-    ``evidence_grid`` (None = the plain rule); of tied settings, no evidence rule before one, then the highest
-    evidence threshold."""
-    scored = []
-    for on in ex.ALARM_GRID["on_threshold"]:
-        for gap in ex.ALARM_GRID["off_gap"]:
-            off = round(on - gap, 2)
-            if off <= 0.0:
-                continue
-            for k in ex.ALARM_GRID["min_off_frames"]:
-                for j in ex.ALARM_GRID["min_on_frames"]:
-                    cfg = replace(base, on_threshold=float(on), off_threshold=float(off), min_off_frames=int(k),
-                                  min_on_frames=int(j))
-                    for evd in evidence_grid:
-                        key, e = ex.alarm_score(sessions, probs, cfg, hysteresis=_factory(cfg, evd))
-                        scored.append((key, cfg, evd, e))
-    best = max(s[0] for s in scored)
-    tied = [s for s in scored if s[0] == best]
-    ons = sorted({s[1].on_threshold for s in tied})
-    mid = ons[(len(ons) - 1) // 2]
-    return max((s for s in tied if s[1].on_threshold == mid),
-               key=lambda s: (s[2] is None, s[2][1] if s[2] else 0.0, s[1].min_on_frames, s[1].min_off_frames,
-                              s[1].on_threshold - s[1].off_threshold))
+    """The shipped tuning (``experiments.tune_alarm``) with ``ALARM_GRID["evidence"]`` = ``evidence_grid``."""
+    saved = ex.ALARM_GRID["evidence"]
+    ex.ALARM_GRID["evidence"] = evidence_grid
+    try:
+        return ex.tune_alarm(sessions, probs, base)
+    finally:
+        ex.ALARM_GRID["evidence"] = saved
 
 
-def test_events(sessions, probs, cfg, evd) -> dict:
+def events_on(sessions, probs, cfg) -> dict:
     ev = EventCounts()
     for s, p in zip(sessions, probs):
-        ev.add(s.labels, node_states(s.valid, s.com_ok, p, cfg, hysteresis=_factory(cfg, evd)), s.dt)
+        ev.add(s.labels, node_states(s.valid, s.com_ok, p, cfg), s.dt)
     return ev.summary()
 
 
@@ -120,10 +59,9 @@ def study_split(name, val, val_probs, test, test_probs, base, grids) -> dict:
     out = {}
     for label, grid in grids.items():
         t0 = time.monotonic()
-        key, cfg, evd, e_val = tune(val, val_probs, base, grid)
-        e = test_events(test, test_probs, cfg, evd)
-        out[label] = {"alarm": {"on": cfg.on_threshold, "off": cfg.off_threshold, "min_off": cfg.min_off_frames,
-                                "min_on": cfg.min_on_frames, "evidence": evd},
+        cfg, e_val = tune(val, val_probs, base, grid)
+        e = events_on(test, test_probs, cfg)
+        out[label] = {"alarm": {k: getattr(cfg, k) for k in ex.ALARM_KEYS},
                       "validation": {k: e_val[k] for k in KEEP}, "test": {k: e[k] for k in KEEP}}
         print(f"{name} {label}: alarm {out[label]['alarm']}; validation {e_val['episodes_alarmed']}/"
               f"{e_val['episodes']}; test {e['episodes_alarmed']}/{e['episodes']} episodes, "
@@ -155,7 +93,7 @@ def main() -> int:
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()
     cfg = ex.ExperimentConfig()
-    grids = {"plain": (None,), "evidence": (None, *[(lv, th) for lv in LEVELS for th in THRESHOLDS])}
+    grids = {"plain": ((0.5, 0.0),), "evidence": ex.ALARM_GRID["evidence"]}
     res = {"method": args.method}
     if args.probs is not None:
         folds = ex.make_folds(load_dataset(args.data), cfg)

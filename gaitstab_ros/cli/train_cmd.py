@@ -43,7 +43,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _print_alarm(a: dict) -> None:
     print(f"alarm chosen on validation: on {a['on_threshold']}, off {a['off_threshold']}, min_off_frames "
-          f"{a['min_off_frames']}, min_on_frames {a['min_on_frames']} (put them in config/stability_predictor.yaml)")
+          f"{a['min_off_frames']}, min_on_frames {a['min_on_frames']}, evidence_level {a['evidence_level']}, "
+          f"evidence_threshold {a['evidence_threshold']} (put them in config/stability_predictor.yaml)")
 
 
 def _export_arrays(out: Path) -> int:

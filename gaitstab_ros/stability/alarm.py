@@ -21,7 +21,8 @@ order of precedence (never SAFE on stale, missing or untimely input):
    published as FALL_RISK (never SAFE). A CoM gap within the horizon is an ordinary frame.
 6. Until ``warmup_frames`` frames are in the window: UNKNOWN | WARMING_UP (the probability is published).
 7. Inference failure: UNKNOWN | MODEL_ERROR, window cleared.
-8. Otherwise the hysteresis: FALL_RISK once p ≥ ``on_threshold`` for ``min_on_frames`` consecutive frames;
+8. Otherwise the hysteresis: FALL_RISK once p ≥ ``on_threshold`` for ``min_on_frames`` consecutive frames, or
+   once the evidence (a CUSUM of the log-odds over ``evidence_level``) reaches ``evidence_threshold`` (> 0);
    back to SAFE only after ``min_off_frames`` consecutive frames with p < ``off_threshold``.
 9. Time going backwards (a stamp older than the last frame by more than ``pair_timeout``) resets all.
 
@@ -89,25 +90,57 @@ class Decision:
     frames_in_window: int
 
 
+def _logit(p: float) -> float:
+    p = min(max(p, 1e-6), 1.0 - 1e-6)
+    return math.log(p / (1.0 - p))
+
+
 class Hysteresis:
     """The alarm's on/off rule: on after ``min_on_frames`` frames in a row at p ≥ on_threshold (a debounce:
     one-frame spikes on real healthy walking turned an alarm on that the off-rule then held); off after
-    ``min_off_frames`` frames below ``off_threshold`` in a row. Shared by the node's monitor and the offline
-    event metrics."""
+    ``min_off_frames`` frames below ``off_threshold`` in a row. With ``evidence_threshold`` > 0 also on once the
+    evidence reaches it: a CUSUM of the log-odds over ``evidence_level``, E = max(0, E + logit(p) -
+    logit(evidence_level)), gathered while the alarm is off and cleared when it turns on (an on-rule only: the
+    off-rule is the same, so a long Fall Risk stretch does not hold the alarm longer). A freeze or a stumbling bout gives a Fall Risk
+    episode at each of several steps with moderate probabilities: they add up where no single frame reaches
+    on_threshold, while one moderate peak does not (issue 14; docs/results.md, "Issue 14, 18 Dec (last)"). Shared by the node's
+    monitor and the offline event metrics."""
 
-    def __init__(self, on_threshold: float, off_threshold: float, min_off_frames: int, min_on_frames: int = 1):
+    def __init__(self, on_threshold: float, off_threshold: float, min_off_frames: int, min_on_frames: int = 1,
+                 evidence_level: float = 0.5, evidence_threshold: float = 0.0):
         self.on, self.off, self.min_off, self.min_on = on_threshold, off_threshold, min_off_frames, min_on_frames
+        self.set_evidence(evidence_level, evidence_threshold)
         self.reset()
+
+    @classmethod
+    def from_config(cls, cfg: MonitorConfig) -> "Hysteresis":
+        return cls(cfg.on_threshold, cfg.off_threshold, cfg.min_off_frames, cfg.min_on_frames, cfg.evidence_level,
+                   cfg.evidence_threshold)
+
+    def configure(self, cfg: MonitorConfig) -> None:
+        """The rule's parameters of ``cfg`` from the next step on; the state (on or off, counts, evidence) kept."""
+        self.on, self.off, self.min_off, self.min_on = (cfg.on_threshold, cfg.off_threshold, cfg.min_off_frames,
+                                                        cfg.min_on_frames)
+        self.set_evidence(cfg.evidence_level, cfg.evidence_threshold)
+
+    def set_evidence(self, level: float, threshold: float) -> None:
+        self.evidence_level, self.evidence_threshold = level, threshold
+        self._ref = _logit(level)
 
     def reset(self) -> None:
         self.alarm = False
         self._below = 0
         self._above = 0
+        self.evidence = 0.0
 
     def step(self, p: float) -> bool:
         self._above = self._above + 1 if p >= self.on else 0
-        if self._above >= self.min_on:
-            self.alarm, self._below = True, 0
+        evidence_on = False
+        if not self.alarm and self.evidence_threshold > 0.0:  # an on-rule only: it gathers while the alarm is off
+            self.evidence = max(0.0, self.evidence + _logit(p) - self._ref)
+            evidence_on = self.evidence >= self.evidence_threshold
+        if self._above >= self.min_on or evidence_on:
+            self.alarm, self._below, self.evidence = True, 0, 0.0
         elif self.alarm and p >= self.on:
             self._below = 0
         elif self.alarm:
@@ -147,7 +180,7 @@ class FallRiskMonitor:
         self._last_stamp = _NEVER
         self._last_decided_clock = None
         self._watch_start = None
-        self._hyst = Hysteresis(cfg.on_threshold, cfg.off_threshold, cfg.min_off_frames, cfg.min_on_frames)
+        self._hyst = Hysteresis.from_config(cfg)
         self.counters = {"frames": 0, "unpaired": 0, "resets": 0, "model_errors": 0, "restarts_seen": 0,
                          "clock_ahead": 0, "heartbeats": 0, "stale_at_publish": 0}
         self.last_gait_stamp = _NEVER
@@ -224,16 +257,16 @@ class FallRiskMonitor:
 
     def reconfigure(self, cfg: MonitorConfig) -> None:
         """Take the alarm's threshold and hysteresis of ``cfg`` (on_threshold, off_threshold, min_off_frames,
-        min_on_frames: ``RUNTIME_PARAMS``, the node's parameters that may change at run time) from the next frame on, all four at once. The
-        alarm's state (on or off, the frames counted towards a change) is kept; the window is not touched.
+        min_on_frames, evidence_level, evidence_threshold: ``RUNTIME_PARAMS``, the node's parameters that may change
+        at run time) from the next frame on, all at once. The alarm's state (on or off, the frames counted towards
+        a change, the evidence) is kept; the window is not touched.
         ``cfg`` differing in any other rule is a ValueError (those are fixed at start)."""
         assert isinstance(cfg, MonitorConfig), f"reconfigure needs a MonitorConfig, got {type(cfg).__name__}"
         fixed = sorted(n for n in self.cfg.changes(cfg) if n not in RUNTIME_PARAMS)
         if fixed:
             raise ValueError(f"only the alarm's parameters ({', '.join(RUNTIME_PARAMS)}) change at run time, "
                              f"not {', '.join(fixed)}")
-        h = self._hyst
-        h.on, h.off, h.min_off, h.min_on = cfg.on_threshold, cfg.off_threshold, cfg.min_off_frames, cfg.min_on_frames
+        self._hyst.configure(cfg)
         self.cfg = cfg
 
     # -- internals --------------------------------------------------------------------------------------

@@ -5,7 +5,7 @@ parameters; both generate the typed configs: :class:`StabilityConfig` (every par
 doctor``) and :class:`MonitorConfig` (the decision rules' part, ``MONITOR_PARAMS``: what
 :class:`~gaitstab_ros.stability.alarm.FallRiskMonitor` and the offline event metrics take; it runs the checks over
 its own fields). The alarm's threshold and hysteresis (``RUNTIME_PARAMS``: on_threshold, off_threshold,
-min_off_frames, min_on_frames) may be set while the node runs (``ros2 param set``), validated by the same specs
+min_off_frames, min_on_frames, evidence_level, evidence_threshold) may be set while the node runs (``ros2 param set``), validated by the same specs
 and checks; every other parameter is read-only.
 """
 
@@ -34,6 +34,12 @@ PARAMS: list[ParamSpec] = [
               minimum=1, maximum=1000, read_only=False),
     ParamSpec("min_on_frames", 1, "consecutive frames at or above on_threshold before the alarm turns on "
               "(a debounce against one-frame spikes)", minimum=1, maximum=100, read_only=False),
+    ParamSpec("evidence_level", 0.5, "P(Fall Risk) over which frames add evidence towards the alarm (the "
+              "log-odds above its log-odds; frames below it take evidence away, down to none)", minimum=0.01,
+              maximum=0.99, read_only=False),
+    ParamSpec("evidence_threshold", 0.0, "accumulated evidence (log-odds) at which the alarm also turns on: "
+              "several moderate peaks in a row, as the steps of a freeze; 0: off", minimum=0.0, maximum=100.0,
+              read_only=False),
     ParamSpec("warmup_frames", 40, "good consecutive frames in the window before SAFE/FALL_RISK is decided "
               "(UNKNOWN | WARMING_UP until then)", minimum=1, maximum=10000),
     ParamSpec("max_input_age", 0.25, "gait_state or com_state older than this on the node clock is stale",
@@ -62,7 +68,8 @@ PARAMS: list[ParamSpec] = [
 
 HEARTBEAT_CHECKS_PER_PERIOD = 4  # the node's heartbeat timer runs this many times per heartbeat_period
 
-_MONITOR_NAMES = ("on_threshold", "off_threshold", "min_off_frames", "min_on_frames", "warmup_frames",
+_MONITOR_NAMES = ("on_threshold", "off_threshold", "min_off_frames", "min_on_frames", "evidence_level",
+                  "evidence_threshold", "warmup_frames",
                   "max_input_age", "pair_timeout", "max_com_age", "alarm_beyond_horizon", "max_clock_skew",
                   "heartbeat_period")
 MONITOR_PARAMS: list[ParamSpec] = [s for s in PARAMS if s.name in _MONITOR_NAMES]  # the monitor's part

@@ -158,11 +158,13 @@ def test_stability_configs_and_their_checks():
                                                StabilityConfig, monitor_config)
 
     assert alarm.MonitorConfig is MonitorConfig  # the alarm's import keeps working
-    assert RUNTIME_PARAMS == ("on_threshold", "off_threshold", "min_off_frames", "min_on_frames")
+    assert RUNTIME_PARAMS == ("on_threshold", "off_threshold", "min_off_frames", "min_on_frames", "evidence_level",
+                              "evidence_threshold")
     assert [s.name for s in PARAMS if not s.read_only] == list(RUNTIME_PARAMS)
     # the monitor's defaults are the node's
     assert dataclasses.asdict(MonitorConfig()) == {
-        "on_threshold": 0.5, "off_threshold": 0.4, "min_off_frames": 8, "min_on_frames": 1, "warmup_frames": 40,
+        "on_threshold": 0.5, "off_threshold": 0.4, "min_off_frames": 8, "min_on_frames": 1, "evidence_level": 0.5,
+        "evidence_threshold": 0.0, "warmup_frames": 40,
         "max_input_age": 0.25, "pair_timeout": 0.1, "max_com_age": 1.0, "alarm_beyond_horizon": False,
         "max_clock_skew": 0.1, "heartbeat_period": 0.1}
     assert MonitorConfig.SPECS == tuple(MONITOR_PARAMS)

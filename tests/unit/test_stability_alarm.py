@@ -260,6 +260,45 @@ def test_debounce_ignores_one_frame_spikes():
                                                                             True, True, False]
 
 
+def test_evidence_adds_up_moderate_peaks_of_several_steps_but_not_one():
+    from gaitstab_ros.stability.alarm import Hysteresis
+
+    # a freeze: steps of 4 frames at P = 0.6, 7 frames at 0.2 between them; on_threshold 0.75 is never reached
+    step = [0.6] * 4 + [0.2] * 7
+    plain = Hysteresis(0.75, 0.35, 16)
+    cusum = Hysteresis(0.75, 0.35, 16, evidence_level=0.3, evidence_threshold=8.0)
+    assert not any(plain.step(p) for p in step * 6)
+    got = [cusum.step(p) for p in step * 6]
+    # per step: 4 x (logit 0.6 - logit 0.3) = +5.0, then 7 x (logit 0.2 - logit 0.3) = -3.4: +1.6 net, so
+    # the evidence passes 8 within the fourth step (1.6 * 3 + 5.0 = 9.8 >= 8 at its third frame)
+    first = got.index(True)
+    assert 3 * 11 <= first < 4 * 11 and all(got[first:])  # then held by the off-rule (0.2 < 0.35 only 7 frames)
+    # one peak alone never reaches it, and the evidence never goes below zero
+    one = Hysteresis(0.75, 0.35, 16, evidence_level=0.3, evidence_threshold=8.0)
+    assert not any(one.step(p) for p in step + [0.05] * 200) and one.evidence == 0.0
+    # turning on clears the evidence, and the off-rule is the plain one: 16 frames below off_threshold
+    assert cusum.evidence == 0.0
+    cusum_off = [cusum.step(0.05) for _ in range(16)]
+    assert cusum_off == [True] * 8 + [False] * 8 and cusum.evidence == 0.0  # 7 of the 16 were the last step's
+    # evidence_threshold 0 is the plain rule exactly
+    rng = np.random.default_rng(4)
+    ps = rng.random(500)
+    a, b = Hysteresis(0.6, 0.4, 5, 2), Hysteresis(0.6, 0.4, 5, 2, evidence_level=0.3, evidence_threshold=0.0)
+    assert [a.step(p) for p in ps] == [b.step(p) for p in ps]
+
+
+def test_reconfigure_takes_the_evidence_rule_while_running():
+    freeze = ([0.6] * 4 + [0.2] * 7) * 12
+    cfg = CFG.replace(on_threshold=0.75, off_threshold=0.35, min_off_frames=16)
+    m = FallRiskMonitor(ScriptedPredictor([0.1] * 10 + freeze * 2), cfg)
+    d = run(m, 10 + len(freeze))
+    assert not any(x.state == FALL_RISK for x in d)  # a threshold the freeze never reaches
+    m.reconfigure(cfg.replace(evidence_level=0.3, evidence_threshold=8.0))
+    d = run(m, len(freeze), t0=(10 + len(freeze)) * DT)
+    states = [x.state for x in d]
+    assert FALL_RISK in states and states.index(FALL_RISK) < 4 * 11
+
+
 def test_a_decision_for_an_old_frame_is_never_safe_whatever_the_backlog():
     """The node's path under load: each frame waits a backlog before its callback (the age check at decide time),
     then inference and the other decisions of the callback take more time before it is published; at_publish

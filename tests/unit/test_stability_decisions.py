@@ -29,9 +29,10 @@ class IndexedPredictor:
         return float(self.probs[self.i])
 
 
+@pytest.mark.parametrize("evidence", [0.0, 3.0])
 @pytest.mark.parametrize("beyond", [False, True])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_node_states_equal_the_monitor(seed, beyond):
+def test_node_states_equal_the_monitor(seed, beyond, evidence):
     rng = np.random.default_rng(seed)
     n = 1500
     legs_ok = np.ones(n, bool)
@@ -43,7 +44,8 @@ def test_node_states_equal_the_monitor(seed, beyond):
         age[a:a + length] = np.arange(1, len(age[a:a + length]) + 1) * DT
     probs = np.clip(np.convolve(rng.random(n), np.ones(15) / 15, "same") * 1.6 - 0.3, 0, 1)
     cfg = MonitorConfig(on_threshold=0.55, off_threshold=0.4, min_off_frames=6, warmup_frames=40,
-                        max_com_age=0.5, alarm_beyond_horizon=beyond)
+                        max_com_age=0.5, alarm_beyond_horizon=beyond, evidence_level=0.35,
+                        evidence_threshold=evidence)
     m = FallRiskMonitor(IndexedPredictor(probs), cfg)
     got = []
     for i in range(n):

@@ -31,8 +31,7 @@ def node_states(valid, com_ok, probs, cfg: MonitorConfig, preds=None, hysteresis
         if preds is not None:
             alarm = np.asarray(preds[a:b]).astype(bool)
         else:
-            h = hysteresis() if hysteresis is not None else Hysteresis(cfg.on_threshold, cfg.off_threshold,
-                                                                       cfg.min_off_frames, cfg.min_on_frames)
+            h = hysteresis() if hysteresis is not None else Hysteresis.from_config(cfg)
             alarm = np.zeros(b - a, bool)
             for k, p in enumerate(np.asarray(probs[a:b], float)):
                 if k + 1 >= cfg.warmup_frames:

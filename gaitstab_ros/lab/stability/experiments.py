@@ -191,7 +191,11 @@ AGE_BINS = ((0.0, 0.1), (0.1, 0.3), (0.3, 0.5), (0.5, 0.99), (0.99, 1.01))  # [s
 # 0.76 / 0.45 after the calibration shift of +2.0 log-odds; on the shipped model's validation split 12 episodes
 # against 10 with the best of the old grid, at the same 3 false alarms)
 ALARM_GRID = {"on_threshold": tuple(np.round(np.arange(0.15, 0.91, 0.05), 2)), "off_gap": (0.0, 0.1, 0.2, 0.3, 0.4),
-              "min_off_frames": (4, 8, 16), "min_on_frames": (1, 2, 3)}
+              "min_off_frames": (4, 8, 16), "min_on_frames": (1, 2, 3),
+              # (evidence_level, evidence_threshold): the plain rule, or the CUSUM on-rule of alarm.Hysteresis
+              "evidence": ((0.5, 0.0), *((lv, th) for lv in (0.2, 0.3, 0.4, 0.5) for th in (2.0, 4.0, 8.0, 16.0)))}
+ALARM_KEYS = ("on_threshold", "off_threshold", "min_off_frames", "min_on_frames", "evidence_level",
+              "evidence_threshold")  # what tune_alarm chooses (the node's RUNTIME_PARAMS)
 MAX_FALSE_ALARMS_PER_MIN = 1.0  # the tuning's constraint on the validation split (the issue's target)
 
 
@@ -216,24 +220,29 @@ def tune_alarm(sessions: list[SessionData], probs: list[np.ndarray], base: Monit
     minutes, at least one: validation splits are short), then the fewest false alarms and
     nuisance stops; with no setting inside the limit, the fewest false alarms. A validation split holds few
     episodes, so many settings tie: of the tied ones the median threshold (the middle of the plateau, not
-    its edge), then the longest debounce and off-delay."""
+    its edge), then the plain rule before the evidence rule (``ALARM_GRID["evidence"]``), then the longest
+    debounce and off-delay."""
     scored = []
     for on in ALARM_GRID["on_threshold"]:
         for gap in ALARM_GRID["off_gap"]:
             off = round(on - gap, 2)
             if off <= 0.0:  # a rule that can never turn off is a latch, not an alarm
                 continue
-            for k, j in ((k, j) for k in ALARM_GRID["min_off_frames"] for j in ALARM_GRID["min_on_frames"]):
+            for k, j, (lv, th) in ((k, j, ev) for k in ALARM_GRID["min_off_frames"]
+                                   for j in ALARM_GRID["min_on_frames"] for ev in ALARM_GRID["evidence"]):
                 cfg = replace(base, on_threshold=float(on), off_threshold=float(off), min_off_frames=int(k),
-                              min_on_frames=int(j))
+                              min_on_frames=int(j), evidence_level=float(lv), evidence_threshold=float(th))
                 key, e = alarm_score(sessions, probs, cfg)
                 scored.append((key, cfg, e))
     best_key = max(k for k, _, _ in scored)
     tied = [(c, e) for k, c, e in scored if k == best_key]
     ons = sorted({c.on_threshold for c, _ in tied})
     mid = ons[(len(ons) - 1) // 2]
+    # of the tied: the plain rule before the evidence rule, then the highest evidence threshold (the least
+    # eager), the longest debounce, off-delay and hysteresis
     cfg, e = max(((c, e) for c, e in tied if c.on_threshold == mid),
-                 key=lambda ce: (ce[0].min_on_frames, ce[0].min_off_frames, ce[0].on_threshold - ce[0].off_threshold))
+                 key=lambda ce: (ce[0].evidence_threshold == 0.0, ce[0].evidence_threshold, ce[0].min_on_frames,
+                                 ce[0].min_off_frames, ce[0].on_threshold - ce[0].off_threshold))
     return cfg, e
 
 
@@ -290,8 +299,7 @@ def _score(sessions: list[SessionData], probs=None, preds=None, monitor: Monitor
                                            "f_score": f["f_score"]}
         out["by_com_age"] = by_age
     out.update(ev.summary())
-    out["alarm"] = {"on_threshold": monitor.on_threshold, "off_threshold": monitor.off_threshold,
-                    "min_off_frames": monitor.min_off_frames, "min_on_frames": monitor.min_on_frames}
+    out["alarm"] = {k: getattr(monitor, k) for k in ALARM_KEYS}
     out["coverage"] = float(np.mean(np.concatenate([s.com_ok for s in sessions])))
     out["frames"] = int(len(y))
     if prob is not None:

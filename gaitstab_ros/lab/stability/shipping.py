@@ -22,8 +22,9 @@ import torch
 from gaitstab_ros.stability.artifact import (FORMAT_VERSION, ModelFileError, array_entries, check_arrays,
                                             load_bundle, read_arrays, read_card, save_bundle, state_arrays,
                                             verify_card_checksum, verify_file, write_arrays, write_card)
-from gaitstab_ros.lab.stability.experiments import (ARCHITECTURES, CHOSEN, ExperimentConfig, _predict_sessions,
-                                               split_for_training, train_and_calibrate, tune_alarm)
+from gaitstab_ros.lab.stability.experiments import (ALARM_KEYS, ARCHITECTURES, CHOSEN, ExperimentConfig,
+                                                    _predict_sessions, split_for_training, train_and_calibrate,
+                                                    tune_alarm)
 from gaitstab_ros.stability.model import ModelConfig, build_model
 from gaitstab_ros.lab.stability.session_data import SessionData
 
@@ -63,9 +64,7 @@ def train_shipped(sessions: list[SessionData], out: Path, cfg: ExperimentConfig,
 
 def _alarm_entry(alarm, val_events: dict | None) -> dict:
     """The card's ``alarm``: the settings chosen on validation and what they gave there."""
-    return {"on_threshold": alarm.on_threshold, "off_threshold": alarm.off_threshold,
-            "min_off_frames": alarm.min_off_frames, "min_on_frames": alarm.min_on_frames,
-            "validation_events": val_events}
+    return {**{k: getattr(alarm, k) for k in ALARM_KEYS}, "validation_events": val_events}
 
 
 def retune_alarm(sessions: list[SessionData], out: Path, cfg: ExperimentConfig) -> dict:

@@ -15,7 +15,7 @@ inference):
   the kept epoch is calibrated to the training prior. Neither holds here: the epoch is selected on the
   *unweighted* validation loss, which already favours outputs calibrated to the real prior, and on the
   validation frames the formula's shift (-2.1 log-odds for the shipped model of 18 Dec) was answered by a
-  fitted one of +2.0 (docs/results.md, "Calibration on validation").
+  fitted one of +2.0 (docs/results.md, "Issue 14, 18 Dec (later)").
 - :func:`fit_logit_offset`: the shift that maximises the likelihood of the validation frames' labels, as the
   node would score them (the default of the experiments and of ``gaitstab train``).
 
