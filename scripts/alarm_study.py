@@ -34,16 +34,6 @@ from gaitstab_ros.lab.stability import experiments as ex  # noqa: E402
 from gaitstab_ros.lab.stability.dataset import load_dataset  # noqa: E402
 from gaitstab_ros.lab.stability.decisions import EventCounts, node_states  # noqa: E402
 
-def tune(sessions, probs, base, evidence_grid):
-    """The shipped tuning (``experiments.tune_alarm``) with ``ALARM_GRID["evidence"]`` = ``evidence_grid``."""
-    saved = ex.ALARM_GRID["evidence"]
-    ex.ALARM_GRID["evidence"] = evidence_grid
-    try:
-        return ex.tune_alarm(sessions, probs, base)
-    finally:
-        ex.ALARM_GRID["evidence"] = saved
-
-
 def events_on(sessions, probs, cfg) -> dict:
     ev = EventCounts()
     for s, p in zip(sessions, probs):
@@ -59,7 +49,7 @@ def study_split(name, val, val_probs, test, test_probs, base, grids) -> dict:
     out = {}
     for label, grid in grids.items():
         t0 = time.monotonic()
-        cfg, e_val = tune(val, val_probs, base, grid)
+        cfg, e_val = ex.tune_alarm(val, val_probs, base, evidence=grid)
         e = events_on(test, test_probs, cfg)
         out[label] = {"alarm": {k: getattr(cfg, k) for k in ex.ALARM_KEYS},
                       "validation": {k: e_val[k] for k in KEEP}, "test": {k: e[k] for k in KEEP}}

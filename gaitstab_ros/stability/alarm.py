@@ -90,7 +90,8 @@ class Decision:
     frames_in_window: int
 
 
-def _logit(p: float) -> float:
+def logit(p: float) -> float:
+    """log(p / (1 - p)) of a probability, clipped to [1e-6, 1 - 1e-6]."""
     p = min(max(p, 1e-6), 1.0 - 1e-6)
     return math.log(p / (1.0 - p))
 
@@ -108,8 +109,7 @@ class Hysteresis:
 
     def __init__(self, on_threshold: float, off_threshold: float, min_off_frames: int, min_on_frames: int = 1,
                  evidence_level: float = 0.5, evidence_threshold: float = 0.0):
-        self.on, self.off, self.min_off, self.min_on = on_threshold, off_threshold, min_off_frames, min_on_frames
-        self.set_evidence(evidence_level, evidence_threshold)
+        self._set(on_threshold, off_threshold, min_off_frames, min_on_frames, evidence_level, evidence_threshold)
         self.reset()
 
     @classmethod
@@ -119,13 +119,13 @@ class Hysteresis:
 
     def configure(self, cfg: MonitorConfig) -> None:
         """The rule's parameters of ``cfg`` from the next step on; the state (on or off, counts, evidence) kept."""
-        self.on, self.off, self.min_off, self.min_on = (cfg.on_threshold, cfg.off_threshold, cfg.min_off_frames,
-                                                        cfg.min_on_frames)
-        self.set_evidence(cfg.evidence_level, cfg.evidence_threshold)
+        self._set(cfg.on_threshold, cfg.off_threshold, cfg.min_off_frames, cfg.min_on_frames, cfg.evidence_level,
+                  cfg.evidence_threshold)
 
-    def set_evidence(self, level: float, threshold: float) -> None:
-        self.evidence_level, self.evidence_threshold = level, threshold
-        self._ref = _logit(level)
+    def _set(self, on, off, min_off, min_on, evidence_level, evidence_threshold) -> None:
+        self.on, self.off, self.min_off, self.min_on = on, off, min_off, min_on
+        self.evidence_level, self.evidence_threshold = evidence_level, evidence_threshold
+        self._ref = logit(evidence_level)
 
     def reset(self) -> None:
         self.alarm = False
@@ -137,7 +137,7 @@ class Hysteresis:
         self._above = self._above + 1 if p >= self.on else 0
         evidence_on = False
         if not self.alarm and self.evidence_threshold > 0.0:  # an on-rule only: it gathers while the alarm is off
-            self.evidence = max(0.0, self.evidence + _logit(p) - self._ref)
+            self.evidence = max(0.0, self.evidence + logit(p) - self._ref)
             evidence_on = self.evidence >= self.evidence_threshold
         if self._above >= self.min_on or evidence_on:
             self.alarm, self._below, self.evidence = True, 0, 0.0

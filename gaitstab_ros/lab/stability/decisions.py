@@ -19,11 +19,10 @@ from gaitstab_ros.gait.margins import episodes
 from gaitstab_ros.lab.stability.session_data import valid_runs
 
 
-def node_states(valid, com_ok, probs, cfg: MonitorConfig, preds=None, hysteresis=None) -> np.ndarray:
+def node_states(valid, com_ok, probs, cfg: MonitorConfig, preds=None) -> np.ndarray:
     """(n,) SAFE / FALL_RISK / UNKNOWN. ``probs``: P(Fall Risk) per frame computed over each valid run from
     its start (as the node's window); or ``preds`` (0/1 per frame) for a per-frame classifier (no warm-up,
-    no hysteresis). ``hysteresis``: a factory of the on/off rule per valid run (default: the node's
-    :class:`Hysteresis` from ``cfg``), for alarm studies."""
+    no hysteresis)."""
     valid = np.asarray(valid, bool)
     com_ok = np.asarray(com_ok, bool) & valid
     out = np.full(len(valid), UNKNOWN, np.int64)
@@ -31,7 +30,7 @@ def node_states(valid, com_ok, probs, cfg: MonitorConfig, preds=None, hysteresis
         if preds is not None:
             alarm = np.asarray(preds[a:b]).astype(bool)
         else:
-            h = hysteresis() if hysteresis is not None else Hysteresis.from_config(cfg)
+            h = Hysteresis.from_config(cfg)
             alarm = np.zeros(b - a, bool)
             for k, p in enumerate(np.asarray(probs[a:b], float)):
                 if k + 1 >= cfg.warmup_frames:

@@ -199,13 +199,12 @@ ALARM_KEYS = ("on_threshold", "off_threshold", "min_off_frames", "min_on_frames"
 MAX_FALSE_ALARMS_PER_MIN = 1.0  # the tuning's constraint on the validation split (the issue's target)
 
 
-def alarm_score(sessions: list[SessionData], probs: list[np.ndarray], cfg: MonitorConfig,
-                hysteresis=None) -> tuple[tuple, dict]:
+def alarm_score(sessions: list[SessionData], probs: list[np.ndarray], cfg: MonitorConfig) -> tuple[tuple, dict]:
     """The tuning's sort key of one alarm on a validation split (higher is better; :func:`tune_alarm`) and its
-    event figures. ``hysteresis``: as :func:`decisions.node_states`'s (default: the node's)."""
+    event figures."""
     ev = EventCounts()
     for s, p in zip(sessions, probs):
-        ev.add(s.labels, node_states(s.valid, s.com_ok, p, cfg, hysteresis=hysteresis), s.dt)
+        ev.add(s.labels, node_states(s.valid, s.com_ok, p, cfg), s.dt)
     e = ev.summary()
     fa = e["false_alarms_per_min"] if np.isfinite(e["false_alarms_per_min"]) else 0.0
     rec = e["episode_recall"] if np.isfinite(e["episode_recall"]) else 0.0
@@ -214,22 +213,25 @@ def alarm_score(sessions: list[SessionData], probs: list[np.ndarray], cfg: Monit
     return (ok, rec if ok else -fa, -fa, -round(e["nuisance_stops_per_min"], 6)), e
 
 
-def tune_alarm(sessions: list[SessionData], probs: list[np.ndarray], base: MonitorConfig) -> tuple[MonitorConfig, dict]:
+def tune_alarm(sessions: list[SessionData], probs: list[np.ndarray], base: MonitorConfig,
+               evidence=None) -> tuple[MonitorConfig, dict]:
     """The alarm threshold and hysteresis for ``sessions`` (a validation split): the most episodes alarmed
     with at most ``MAX_FALSE_ALARMS_PER_MIN`` false alarms per Safe minute (as a count over the split's Safe
     minutes, at least one: validation splits are short), then the fewest false alarms and
     nuisance stops; with no setting inside the limit, the fewest false alarms. A validation split holds few
     episodes, so many settings tie: of the tied ones the median threshold (the middle of the plateau, not
     its edge), then the plain rule before the evidence rule (``ALARM_GRID["evidence"]``), then the longest
-    debounce and off-delay."""
+    debounce and off-delay. ``evidence``: the (evidence_level, evidence_threshold) pairs to try instead of
+    ``ALARM_GRID["evidence"]``."""
     scored = []
+    evidence = ALARM_GRID["evidence"] if evidence is None else evidence
     for on in ALARM_GRID["on_threshold"]:
         for gap in ALARM_GRID["off_gap"]:
             off = round(on - gap, 2)
             if off <= 0.0:  # a rule that can never turn off is a latch, not an alarm
                 continue
             for k, j, (lv, th) in ((k, j, ev) for k in ALARM_GRID["min_off_frames"]
-                                   for j in ALARM_GRID["min_on_frames"] for ev in ALARM_GRID["evidence"]):
+                                   for j in ALARM_GRID["min_on_frames"] for ev in evidence):
                 cfg = replace(base, on_threshold=float(on), off_threshold=float(off), min_off_frames=int(k),
                               min_on_frames=int(j), evidence_level=float(lv), evidence_threshold=float(th))
                 key, e = alarm_score(sessions, probs, cfg)

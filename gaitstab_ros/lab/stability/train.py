@@ -34,6 +34,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from gaitstab_ros.stability.alarm import logit
 from gaitstab_ros.stability.features import IGNORE_LABEL
 from gaitstab_ros.stability.model import ModelConfig, build_model
 
@@ -77,11 +78,6 @@ def fall_risk_weight(y: np.ndarray, mode: str) -> float:
     return float(np.sqrt(w) if mode == "sqrt" else w)
 
 
-def _logit(p: float) -> float:
-    p = min(max(p, 1e-6), 1 - 1e-6)
-    return float(np.log(p / (1 - p)))
-
-
 def prior_offset(y_train: np.ndarray, weight: float, reference_prior: float) -> float:
     """Log-odds shift from the effective training prior (labels ``y_train`` with Fall Risk weighted by
     ``weight``) to ``reference_prior``."""
@@ -89,7 +85,7 @@ def prior_offset(y_train: np.ndarray, weight: float, reference_prior: float) -> 
     n1, n0 = float(np.sum(y == 1)) * weight, float(np.sum(y == 0))
     if n1 <= 0 or n0 <= 0:
         return 0.0
-    return _logit(reference_prior) - _logit(n1 / (n0 + n1))
+    return logit(reference_prior) - logit(n1 / (n0 + n1))
 
 
 MIN_CALIBRATION_FALL_RISK = 20  # Fall Risk frames a validation split needs for a fitted offset
